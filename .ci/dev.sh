@@ -1,0 +1,260 @@
+#!/usr/bin/env bash
+# safetrack developer script -- the one entry point for local work and CI.
+#
+#   bash .ci/dev.sh setup   # system packages, .venv, (re)install the Python package if sources changed
+#   bash .ci/dev.sh run     # setup + run the paper scenario into out/paper
+#   bash .ci/dev.sh test    # setup + C++ tests + install/consumer check + ruff + pytest
+#   bash .ci/dev.sh bench   # setup + C++ and Python benchmarks
+#
+# Environment: CI=true raises the randomized test count to 1e6;
+# SAFETRACK_TEST_SEED overrides the test seed; BENCH_REPETITIONS (default 3).
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+
+VENV="$ROOT/.venv"
+PY="$VENV/bin/python"
+STAMP="$VENV/.safetrack-stamp"
+CPP_BUILD="$ROOT/build/cpp"
+PREFIX="$ROOT/build/prefix"
+CONSUMER_BUILD="$ROOT/build/consumer"
+
+log()  { printf '\n==> %s\n' "$*"; }
+info() { printf '    %s\n' "$*"; }
+die()  { printf '\nERROR: %s\n' "$*" >&2; exit 1; }
+
+as_root() {
+  if [ "$(id -u)" -eq 0 ]; then
+    "$@"
+  elif command -v sudo >/dev/null 2>&1; then
+    sudo "$@"
+  else
+    die "need root or sudo to run: $*"
+  fi
+}
+
+pkg_installed() {
+  dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep -q 'install ok installed'
+}
+
+# ---------------------------------------------------------------- setup ----
+
+setup_system() {
+  log "Checking system packages"
+  local want=(libeigen3-dev doctest-dev libbenchmark-dev)
+  command -v c++ >/dev/null 2>&1 || want+=(g++)
+  if ! command -v python3 >/dev/null 2>&1; then
+    want+=(python3 python3-venv)
+  elif ! python3 -c 'import venv, ensurepip' >/dev/null 2>&1; then
+    want+=(python3-venv)
+  fi
+
+  if ! command -v dpkg-query >/dev/null 2>&1; then
+    info "not a dpkg-based system; assuming ${want[*]} (or equivalents) are installed"
+    return
+  fi
+
+  local missing=()
+  for p in "${want[@]}"; do
+    pkg_installed "$p" || missing+=("$p")
+  done
+  if [ "${#missing[@]}" -eq 0 ]; then
+    info "all present"
+    return
+  fi
+  info "installing: ${missing[*]}"
+  as_root env DEBIAN_FRONTEND=noninteractive apt-get update
+  as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends "${missing[@]}"
+}
+
+setup_venv() {
+  log "Checking Python virtual environment (.venv)"
+  if [ ! -x "$PY" ]; then
+    info "creating .venv with $(python3 --version 2>&1)"
+    python3 -m venv "$VENV"
+    "$PY" -m pip install --quiet --upgrade pip
+  else
+    info "present: $("$PY" --version 2>&1)"
+  fi
+  if [ ! -x "$VENV/bin/cmake" ] || [ ! -x "$VENV/bin/ninja" ]; then
+    info "installing cmake and ninja into .venv"
+    "$PY" -m pip install --quiet cmake ninja
+  fi
+}
+
+# Files whose content determines the built/installed Python package.
+source_files() {
+  local paths=(CMakeLists.txt pyproject.toml include bindings python src cmake lcm_types)
+  if git -C "$ROOT" rev-parse --is-inside-work-tree >/dev/null 2>&1; then
+    git -C "$ROOT" ls-files -co --exclude-standard -- "${paths[@]}"
+  else
+    local existing=()
+    for p in "${paths[@]}"; do [ -e "$p" ] && existing+=("$p"); done
+    [ "${#existing[@]}" -eq 0 ] || find "${existing[@]}" -type f \
+      -not -path '*/__pycache__/*' -not -name '*.so' -not -name '*.pyc'
+  fi | LC_ALL=C sort -u
+}
+
+source_hash() {
+  {
+    "$PY" --version 2>&1
+    while IFS= read -r f; do
+      [ -f "$f" ] || continue  # tracked but deleted in the work tree
+      printf '%s\0' "$f"
+      cat -- "$f"
+    done < <(source_files)
+  } | sha256sum | cut -d' ' -f1
+}
+
+# Build requirements from pyproject.toml, installed into .venv so that the
+# package can be built without build isolation (keeps build/<wheel_tag>
+# incremental across reinstalls).
+build_requires() {
+  "$PY" - <<'PY'
+import re
+try:
+    import tomllib
+except ImportError:
+    tomllib = None
+text = open("pyproject.toml", encoding="utf-8").read()
+if tomllib is not None:
+    reqs = tomllib.loads(text)["build-system"]["requires"]
+else:
+    block = re.search(r"\[build-system\].*?requires\s*=\s*\[(.*?)\]", text, re.S).group(1)
+    reqs = re.findall(r"[\"']([^\"']+)[\"']", block)
+print("\n".join(reqs))
+PY
+}
+
+setup_package() {
+  log "Checking installed safetrack package"
+  local want have=""
+  want="$(source_hash)"
+  [ -f "$STAMP" ] && have="$(cat "$STAMP")"
+  if [ "$want" = "$have" ] && "$PY" -m pip show --quiet safetrack >/dev/null 2>&1; then
+    info "up to date (${want:0:12})"
+    return
+  fi
+  info "sources changed (${have:0:12} -> ${want:0:12}); building and installing .[test]"
+  local reqs=()
+  mapfile -t reqs < <(build_requires)
+  "$PY" -m pip install --quiet "${reqs[@]}"
+  rm -f "$STAMP"
+  "$PY" -m pip install --no-build-isolation ".[test]"
+  printf '%s\n' "$want" > "$STAMP"
+  info "installed safetrack $("$PY" -c 'import importlib.metadata as m; print(m.version("safetrack"))')"
+}
+
+setup() {
+  setup_system
+  setup_venv
+  export PATH="$VENV/bin:$PATH"
+  setup_package
+}
+
+# ------------------------------------------------------------------ C++ ----
+
+configure_cpp() {
+  local count=100000
+  [ "${CI:-}" = "true" ] && count=1000000
+  # A build dir created by another generator cannot be reused with Ninja.
+  if [ -f "$CPP_BUILD/CMakeCache.txt" ] && \
+     ! grep -q '^CMAKE_GENERATOR:INTERNAL=Ninja$' "$CPP_BUILD/CMakeCache.txt"; then
+    info "removing $CPP_BUILD (configured with another generator)"
+    rm -rf "$CPP_BUILD"
+  fi
+  log "Configuring C++ build (build/cpp, test count $count)"
+  cmake -S "$ROOT" -B "$CPP_BUILD" -G Ninja \
+    -DCMAKE_BUILD_TYPE=Release \
+    -DSAFETRACK_BUILD_TESTS=ON \
+    -DSAFETRACK_BUILD_BENCHMARKS=ON \
+    -DSAFETRACK_TEST_COUNT="$count" \
+    -DSAFETRACK_TEST_SEED="${SAFETRACK_TEST_SEED:-1}"
+}
+
+test_cpp() {
+  configure_cpp
+  log "Building C++ tests and benchmarks"
+  cmake --build "$CPP_BUILD" --parallel
+  log "Running C++ tests (ctest)"
+  ctest --test-dir "$CPP_BUILD" --output-on-failure --no-tests=error
+}
+
+test_consumer() {
+  log "Installing to build/prefix"
+  rm -rf "$PREFIX" "$CONSUMER_BUILD"
+  cmake --install "$CPP_BUILD" --prefix "$PREFIX"
+  log "Building downstream consumer project (tests/consumer) against build/prefix"
+  cmake -S "$ROOT/tests/consumer" -B "$CONSUMER_BUILD" -G Ninja \
+    -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH="$PREFIX"
+  cmake --build "$CONSUMER_BUILD"
+  "$CONSUMER_BUILD/consumer"
+}
+
+test_python() {
+  log "Linting Python (ruff)"
+  "$VENV/bin/ruff" check python tests/python
+  log "Running Python tests (pytest)"
+  local rc=0
+  "$PY" -m pytest -q tests/python || rc=$?
+  if [ "$rc" -eq 5 ]; then
+    die "pytest collected no tests"
+  elif [ "$rc" -ne 0 ]; then
+    die "pytest failed (exit code $rc)"
+  fi
+}
+
+# ------------------------------------------------------------- commands ----
+
+cmd_setup() { setup; log "Setup complete"; }
+
+cmd_run() {
+  setup
+  log "Running paper scenario -> out/paper"
+  "$VENV/bin/safetrack" simulate --scenario paper --out out/paper "$@"
+}
+
+cmd_test() {
+  setup
+  test_cpp
+  test_consumer
+  test_python
+  log "All checks passed"
+}
+
+cmd_bench() {
+  setup
+  configure_cpp
+  log "Building benchmarks"
+  cmake --build "$CPP_BUILD" --parallel
+  local bench="$CPP_BUILD/benchmarks/safetrack_bench"
+  if [ -x "$bench" ]; then
+    log "Running C++ benchmarks"
+    "$bench" --benchmark_repetitions="${BENCH_REPETITIONS:-3}" \
+             --benchmark_report_aggregates_only=true
+  else
+    info "no C++ benchmark binary ($bench); skipping"
+  fi
+  if [ -f "$ROOT/benchmarks/bench_python.py" ]; then
+    log "Running Python benchmarks"
+    "$PY" "$ROOT/benchmarks/bench_python.py"
+  else
+    info "no benchmarks/bench_python.py; skipping"
+  fi
+}
+
+usage() {
+  echo "usage: bash .ci/dev.sh setup|run|test|bench [args...]" >&2
+  exit 2
+}
+
+[ "$#" -ge 1 ] || usage
+cmd="$1"; shift
+case "$cmd" in
+  setup) cmd_setup "$@" ;;
+  run)   cmd_run "$@" ;;
+  test)  cmd_test "$@" ;;
+  bench) cmd_bench "$@" ;;
+  *)     usage ;;
+esac

@@ -1,0 +1,112 @@
+cmake_minimum_required(VERSION 3.16)
+
+# The project version below is the single source of truth: pyproject.toml reads
+# it via scikit-build-core's regex metadata provider.
+project(safetrack VERSION 0.1.0 LANGUAGES CXX)
+
+if(CMAKE_CURRENT_SOURCE_DIR STREQUAL CMAKE_SOURCE_DIR)
+  set(SAFETRACK_IS_TOP_LEVEL ON)
+else()
+  set(SAFETRACK_IS_TOP_LEVEL OFF)
+endif()
+
+option(SAFETRACK_BUILD_TESTS "Build the C++ unit/property tests" ${SAFETRACK_IS_TOP_LEVEL})
+option(SAFETRACK_BUILD_PYTHON "Build the pybind11 extension module" OFF)
+option(SAFETRACK_BUILD_BENCHMARKS "Build the Google Benchmark micro-benchmarks" OFF)
+option(SAFETRACK_BUILD_BRIDGE "Build the LCM bridge (not implemented yet)" OFF)
+option(SAFETRACK_WERROR "Treat compiler warnings as errors" OFF)
+
+if(DEFINED SKBUILD)
+  set(SAFETRACK_BUILD_PYTHON ON CACHE BOOL "Build the pybind11 extension module" FORCE)
+endif()
+
+# Default to an optimised build for single-config generators.
+get_property(_safetrack_multi_config GLOBAL PROPERTY GENERATOR_IS_MULTI_CONFIG)
+if(SAFETRACK_IS_TOP_LEVEL AND NOT _safetrack_multi_config AND NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+  set_property(CACHE CMAKE_BUILD_TYPE PROPERTY STRINGS Debug Release RelWithDebInfo MinSizeRel)
+endif()
+
+include(GNUInstallDirs)
+
+if(NOT TARGET Eigen3::Eigen)
+  find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+endif()
+
+# Warning flags for targets built inside this project (never exported).
+function(safetrack_warnings tgt)
+  if(MSVC)
+    target_compile_options(${tgt} PRIVATE /W4 /permissive-)
+    if(SAFETRACK_WERROR)
+      target_compile_options(${tgt} PRIVATE /WX)
+    endif()
+  else()
+    target_compile_options(${tgt} PRIVATE -Wall -Wextra -Wpedantic -Wshadow)
+    if(SAFETRACK_WERROR)
+      target_compile_options(${tgt} PRIVATE -Werror)
+    endif()
+  endif()
+endfunction()
+
+# Generated version header: <safetrack/version.hpp>
+set(SAFETRACK_GENERATED_INCLUDE_DIR "${CMAKE_CURRENT_BINARY_DIR}/generated")
+configure_file(cmake/version.hpp.in
+               "${SAFETRACK_GENERATED_INCLUDE_DIR}/safetrack/version.hpp" @ONLY)
+
+# Header-only library target.
+add_library(safetrack INTERFACE)
+add_library(safetrack::safetrack ALIAS safetrack)
+target_compile_features(safetrack INTERFACE cxx_std_17)
+target_include_directories(safetrack INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${SAFETRACK_GENERATED_INCLUDE_DIR}>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(safetrack INTERFACE Eigen3::Eigen)
+
+if(SAFETRACK_BUILD_BRIDGE)
+  message(STATUS "safetrack: SAFETRACK_BUILD_BRIDGE=ON, but the LCM bridge is not implemented yet; nothing is built")
+endif()
+
+# Install headers + CMake package (not when building a Python wheel).
+if(SAFETRACK_IS_TOP_LEVEL AND NOT DEFINED SKBUILD)
+  include(CMakePackageConfigHelpers)
+  set(SAFETRACK_INSTALL_CMAKEDIR "${CMAKE_INSTALL_DATADIR}/cmake/safetrack"
+      CACHE STRING "Install directory for the safetrack CMake package files")
+
+  install(DIRECTORY include/safetrack
+          DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}"
+          FILES_MATCHING PATTERN "*.hpp" PATTERN "*.h")
+  install(FILES "${SAFETRACK_GENERATED_INCLUDE_DIR}/safetrack/version.hpp"
+          DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}/safetrack")
+
+  install(TARGETS safetrack EXPORT safetrackTargets)
+  install(EXPORT safetrackTargets
+          NAMESPACE safetrack::
+          DESTINATION "${SAFETRACK_INSTALL_CMAKEDIR}")
+
+  configure_package_config_file(cmake/safetrackConfig.cmake.in
+    "${CMAKE_CURRENT_BINARY_DIR}/safetrackConfig.cmake"
+    INSTALL_DESTINATION "${SAFETRACK_INSTALL_CMAKEDIR}")
+  write_basic_package_version_file(
+    "${CMAKE_CURRENT_BINARY_DIR}/safetrackConfigVersion.cmake"
+    VERSION ${PROJECT_VERSION}
+    COMPATIBILITY SameMajorVersion
+    ARCH_INDEPENDENT)
+  install(FILES
+    "${CMAKE_CURRENT_BINARY_DIR}/safetrackConfig.cmake"
+    "${CMAKE_CURRENT_BINARY_DIR}/safetrackConfigVersion.cmake"
+    DESTINATION "${SAFETRACK_INSTALL_CMAKEDIR}")
+endif()
+
+if(SAFETRACK_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests/cpp)
+endif()
+
+if(SAFETRACK_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()
+
+if(SAFETRACK_BUILD_PYTHON)
+  add_subdirectory(bindings)
+endif()

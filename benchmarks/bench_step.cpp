@@ -1,0 +1,184 @@
+// Benchmark of Controller::step (the real-time path) with 1, 3, 10 and 100 obstacles.
+//
+// Two measurements per obstacle count:
+//  * Google Benchmark (mean over many iterations, repetitions give median/stddev);
+//  * a percentile harness: each step timed on its own with steady_clock along a closed-loop run
+//    of the paper's reference (plant integrated between timed calls, untimed), minus the median
+//    cost of an empty timed region, reporting median, p99 and max in microseconds.
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <random>
+#include <vector>
+
+#include "safetrack/safetrack.hpp"
+
+namespace {
+
+using namespace safetrack;
+
+// Obstacles scattered around the paper's reference, a few near the path so the filter acts.
+std::vector<Obstacle> make_obstacles(std::size_t n) {
+  std::vector<Obstacle> obs;
+  std::mt19937_64 rng(42);
+  std::uniform_real_distribution<double> ux(0.0, 150.0), uy(-25.0, 25.0);
+  const Sinusoid ref;
+  for (std::size_t k = 0; k < n; ++k) {
+    Obstacle o;
+    if (k < 3) {
+      const Vec2 fixed[3] = {Vec2(40, 5), Vec2(70, -10), Vec2(170, 0)};
+      o.position = fixed[k];
+      if (k == 2) o.velocity = Vec2(-0.2, 0.0);
+    } else {
+      const double x = ux(rng);
+      o.position = ref.sample(2.0 * x).position + Vec2(0.0, uy(rng));
+    }
+    o.radius = 1.5;
+    o.margin = 2.5;
+    o.beta = 1.0;
+    obs.push_back(o);
+  }
+  return obs;
+}
+
+ControllerParams bench_params() {
+  ControllerParams p;
+  p.perf_1.delta_l = 0.2;  // keeps the e1 funnel off zero so long runs stay valid
+  p.u_max = 3.0;
+  p.w_max = 2.0;
+  return p;
+}
+
+struct Loop {
+  Controller ctrl;
+  std::vector<Obstacle> obs, now;
+  Sinusoid ref;
+  Pose pose{-10.0, -8.0, kPi / 2};
+  double t = 0.0, dt = 1e-3;
+
+  explicit Loop(std::size_t n) : ctrl(bench_params()), obs(make_obstacles(n)), now(obs) {
+    restart();
+  }
+  void restart() {
+    t = 0.0;
+    pose = Pose{-10.0, -8.0, kPi / 2};
+    ctrl.reset(t, pose, ref.sample(t), now);
+  }
+  void move() {
+    for (std::size_t k = 0; k < obs.size(); ++k) now[k].position = obs[k].position_at(t);
+  }
+  Command step() {
+    const Command c = ctrl.step(t, pose, ref.sample(t), now, dt);
+    return c;
+  }
+  void plant(const Command& c) {
+    pose = integrate_rk4(pose, c.u, c.w, dt);
+    t += dt;
+    if ((c.status & status::guarantee_lost) || t > 280.0) restart();
+  }
+};
+
+void BM_Step(benchmark::State& state) {
+  Loop loop(static_cast<std::size_t>(state.range(0)));
+  for (auto _ : state) {
+    const Command c = loop.step();
+    benchmark::DoNotOptimize(c);
+    state.PauseTiming();
+    loop.plant(c);
+    loop.move();
+    state.ResumeTiming();
+  }
+}
+
+// Same without PauseTiming (whose own cost is larger than a step): step + plant + reference.
+void BM_StepWithPlant(benchmark::State& state) {
+  Loop loop(static_cast<std::size_t>(state.range(0)));
+  for (auto _ : state) {
+    loop.move();
+    const Command c = loop.step();
+    benchmark::DoNotOptimize(c);
+    loop.plant(c);
+  }
+}
+
+void BM_Filter(benchmark::State& state) {
+  const auto n = static_cast<std::size_t>(state.range(0));
+  AngularSpeedFilter f(n);
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> g;
+  std::vector<double> a(n), b(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    a[k] = g(rng);
+    b[k] = std::abs(g(rng)) + 0.1;
+  }
+  double w = 0.3;
+  for (auto _ : state) {
+    const FilterResult r = f.solve(w, a.data(), b.data(), n, 2.0);
+    benchmark::DoNotOptimize(r);
+    w = -w;
+  }
+}
+
+BENCHMARK(BM_StepWithPlant)->Arg(1)->Arg(3)->Arg(10)->Arg(100);
+BENCHMARK(BM_Filter)->Arg(1)->Arg(3)->Arg(10)->Arg(100);
+
+using Clock = std::chrono::steady_clock;
+
+double percentile(std::vector<double>& v, double p) {
+  const std::size_t i = std::min(v.size() - 1, static_cast<std::size_t>(p * (v.size() - 1)));
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(i), v.end());
+  return v[i];
+}
+
+void percentile_report(std::size_t samples) {
+  // Cost of an empty timed region (subtracted).
+  std::vector<double> empty(samples);
+  for (auto& e : empty) {
+    const auto a = Clock::now();
+    benchmark::ClobberMemory();
+    const auto b = Clock::now();
+    e = std::chrono::duration<double, std::micro>(b - a).count();
+  }
+  const double overhead = percentile(empty, 0.5);
+  std::printf("\nPer-call step() latency, %zu timed calls each along a closed-loop run\n", samples);
+  std::printf("(steady_clock, median empty-region cost %.3f us subtracted)\n", overhead);
+  std::printf("%10s %12s %12s %12s\n", "obstacles", "median_us", "p99_us", "max_us");
+  for (std::size_t n : {1, 3, 10, 100}) {
+    Loop loop(n);
+    std::vector<double> us(samples);
+    for (std::size_t i = 0; i < 2000; ++i) loop.plant(loop.step());  // warm-up
+    for (auto& x : us) {
+      loop.move();
+      const auto a = Clock::now();
+      const Command c = loop.step();
+      benchmark::DoNotOptimize(c);
+      const auto b = Clock::now();
+      x = std::max(0.0, std::chrono::duration<double, std::micro>(b - a).count() - overhead);
+      loop.plant(c);
+    }
+    std::vector<double> copy = us;
+    const double med = percentile(copy, 0.5);
+    const double p99 = percentile(copy, 0.99);
+    const double mx = *std::max_element(us.begin(), us.end());
+    std::printf("%10zu %12.3f %12.3f %12.3f\n", n, med, p99, mx);
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::size_t samples = 200000;
+  std::vector<char*> rest;
+  for (int i = 0; i < argc; ++i) {
+    if (std::sscanf(argv[i], "--samples=%zu", &samples) == 1) continue;
+    rest.push_back(argv[i]);
+  }
+  int n = static_cast<int>(rest.size());
+  benchmark::Initialize(&n, rest.data());
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  percentile_report(samples);
+  return 0;
+}

@@ -1,0 +1,52 @@
+#pragma once
+//! \file flexible_bounds.hpp
+//! Flexible bounds and the error transformation, eqs. (4)-(6):
+//!   ebar_r = e_r + eta_r, ebar_l = e_l + eta_l                                  (4)
+//!   S = ebar_r + ebar_l, N = 2 e - ebar_r + ebar_l, zeta = tan(pi N / (2 S))    (5), (6)
+//!   Lam   = d zeta / d e      =  (1 + zeta^2) pi / S
+//!   Lam_r = d zeta / d ebar_r = -(1 + zeta^2) pi (e + ebar_l) / S^2
+//!   Lam_l = d zeta / d ebar_l =  (1 + zeta^2) pi (ebar_r - e) / S^2
+
+#include <algorithm>
+#include <cmath>
+
+#include "safetrack/types.hpp"
+
+namespace safetrack {
+
+//! Result of the transformation (6) for one error.
+struct Transformed {
+  double zeta = 0.0;   //!< transformed error, eq. (6)
+  double q = 0.0;      //!< normalised position N / S in (-1, 1) (clipped when saturated)
+  double lam = 0.0;    //!< Lambda_i = d zeta / d e_i
+  double lam_r = 0.0;  //!< Lambda_ir = d zeta / d ebar_ir
+  double lam_l = 0.0;  //!< Lambda_il = d zeta / d ebar_il
+  bool saturated = false;  //!< the error is at or beyond a flexible bound (or S <= 0)
+};
+
+//! Eqs. (5)-(6) with saturation: when |N/S| >= q_max (the error is at or outside the band, or
+//! the band is empty) q is clipped to +-q_max, so zeta and the Lambdas stay finite, and
+//! `saturated` is set. q_max = 1 - 1e-9 keeps |zeta| <= about 6.4e8.
+inline Transformed transform_error(double e, double ebar_r, double ebar_l,
+                                   double q_max = 1.0 - 1e-9) {
+  Transformed t;
+  const double S = ebar_r + ebar_l;
+  double q = (S > 0.0) ? (2.0 * e - ebar_r + ebar_l) / S : (e >= 0.0 ? 1.0 : -1.0);
+  if (!(std::abs(q) < q_max)) {
+    t.saturated = true;
+    q = (q >= 0.0) ? q_max : -q_max;  // NaN also lands here (q >= 0 false -> -q_max)
+  }
+  t.q = q;
+  t.zeta = std::tan(0.5 * kPi * q);
+  const double g = (1.0 + t.zeta * t.zeta) * kPi;
+  // A saturated error is evaluated at the boundary point with the clipped q, so that the signs
+  // of Lam_r < 0 < Lam_l are kept. S is floored so an empty band gives large, finite values.
+  const double Sp = std::max(S, 1e-12);
+  const double ee = t.saturated ? 0.5 * (q * Sp + ebar_r - ebar_l) : e;
+  t.lam = g / Sp;
+  t.lam_r = -g * (ee + ebar_l) / (Sp * Sp);
+  t.lam_l = g * (ebar_r - ee) / (Sp * Sp);
+  return t;
+}
+
+}  // namespace safetrack

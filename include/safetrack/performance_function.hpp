@@ -1,0 +1,52 @@
+#pragma once
+//! \file performance_function.hpp
+//! Performance functions and inflexible bounds, eq. (3):
+//!   rho_i(t) = (rho_i0 - rho_iinf) exp(-mu_i (t - t0)) + rho_iinf
+//!   e_ir = (delta_ir + s_i) rho_i - rho_iinf s_i,  e_il = (delta_il - s_i) rho_i + rho_iinf s_i
+//! with s_i = sign(e_i(t0)); the constraint is -e_il < e_i < e_ir.
+
+#include <cmath>
+
+namespace safetrack {
+
+//! Parameters of one error's performance function (eq. 3). Plain struct; validated by Controller.
+struct PerformanceParams {
+  double rho_0 = 1.0;    //!< rho_i(t0) [m or rad], > rho_inf
+  double rho_inf = 0.1;  //!< lim rho_i [m or rad], >= 0
+  double mu = 0.2;       //!< decay rate [1/s], > 0
+  double delta_r = 0.6;  //!< delta_ir in [0, 1] (upper side)
+  double delta_l = 0.6;  //!< delta_il in [0, 1] (lower side)
+};
+
+//! The inflexible bounds of eq. (3) at one instant, with their time derivatives.
+struct InflexibleBounds {
+  double e_r = 0.0;      //!< e_ir: upper bound is +e_ir
+  double e_l = 0.0;      //!< e_il: lower bound is -e_il
+  double e_r_dot = 0.0;  //!< e_ir' [1/s]
+  double e_l_dot = 0.0;  //!< e_il' [1/s]
+  double rho = 0.0;      //!< rho_i(t)
+  double rho_dot = 0.0;  //!< rho_i'(t)
+};
+
+//! Sign of an initial error for eq. (3). Documented choice: sign(0) = +1 (the band for s = +1).
+inline double initial_sign(double e0) { return e0 < 0.0 ? -1.0 : 1.0; }
+
+//! rho_i(t) of eq. (3); elapsed = t - t0 [s].
+inline double performance_rho(const PerformanceParams& p, double elapsed) {
+  return (p.rho_0 - p.rho_inf) * std::exp(-p.mu * elapsed) + p.rho_inf;
+}
+
+//! Eq. (3) bounds and their derivatives; s = sign(e_i(t0)) in {-1, +1}; elapsed = t - t0 [s].
+inline InflexibleBounds inflexible_bounds(const PerformanceParams& p, double s, double elapsed) {
+  InflexibleBounds b;
+  const double decay = std::exp(-p.mu * elapsed);
+  b.rho = (p.rho_0 - p.rho_inf) * decay + p.rho_inf;
+  b.rho_dot = -p.mu * (p.rho_0 - p.rho_inf) * decay;
+  b.e_r = (p.delta_r + s) * b.rho - p.rho_inf * s;
+  b.e_l = (p.delta_l - s) * b.rho + p.rho_inf * s;
+  b.e_r_dot = (p.delta_r + s) * b.rho_dot;
+  b.e_l_dot = (p.delta_l - s) * b.rho_dot;
+  return b;
+}
+
+}  // namespace safetrack

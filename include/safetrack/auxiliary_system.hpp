@@ -49,7 +49,8 @@ inline AuxiliaryGains auxiliary_gains(double e, double ebar_r, double ebar_l) {
 
 //! eta' of eq. (7) in gain form: c (-kappa eta + tau).
 inline double eta_rate(double c, double kappa, double eta, double tau) {
-  return c * (-kappa * eta + tau);
+  const double drive = -kappa * eta + tau;
+  return drive == 0.0 ? 0.0 : c * drive;  // inf * 0 would be NaN
 }
 
 //! Exact step of eta' = c (-kappa eta + tau) with frozen c > 0, kappa > 0, tau >= 0 over dt >= 0.

@@ -186,12 +186,10 @@ class Controller {
 
     // Tracking errors (2), guarded at small e1.
     TrackingErrors te = tracking_errors(pose, ref.position);
-    double e1_eff = te.e1;
     if (te.e1 < P.e1_min) {
       st |= status::e1_floor;
       te.phi_d = phi_d_last_;
       te.e2 = wrap_angle(te.phi_d - pose.phi);
-      e1_eff = P.e1_min;
     }
     d.phi_d = te.phi_d;
 
@@ -244,14 +242,13 @@ class Controller {
     d.a_surge = guidance_feedback(P.l_1, P.kappa_1, s1.transform, s1.inflexible, s1.eta_r,
                                   s1.eta_l, s1.tau_r, s1.tau_l) +
                 reference_radial_speed(te.phi_d, ref.velocity);
-    const double cos_e2 = std::cos(te.e2);
-    double cos_used = cos_e2;
-    if (cos_e2 < P.cos_e2_min) {
-      st |= status::e2_singular;
-      cos_used = P.cos_e2_min;
-    }
     if (P.surge_law == SurgeLaw::exact) {
-      d.u_star = d.a_surge / cos_used;
+      // u* = A / cos(e2) written as A cos(e2) / max(cos^2, cos_min^2): exact (either sign of
+      // cos e2) while |cos e2| >= cos_e2_min, continuous and bounded inside that band.
+      const double c = std::cos(te.e2);
+      const double c2 = c * c, m2 = P.cos_e2_min * P.cos_e2_min;
+      if (c2 < m2) st |= status::e2_singular;
+      d.u_star = d.a_surge * c / std::max(c2, m2);
     } else {
       const double s = std::sin(0.5 * te.e2);
       d.u_star = d.a_surge + 2.0 * u_prev_ * s * s;
@@ -263,7 +260,8 @@ class Controller {
     }
 
     // Heading law (8), phi_d' with the applied u.
-    d.phi_d_dot = phi_d_dot(e1_eff, te.phi_d, te.e2, ref.velocity, d.u);
+    // While e1 < e1_min phi_d is held, so its derivative is 0.
+    d.phi_d_dot = (st & status::e1_floor) ? 0.0 : phi_d_dot(te.e1, te.phi_d, te.e2, ref.velocity, d.u);
     d.w_star = guidance_feedback(P.l_2, P.kappa_2, s2.transform, s2.inflexible, s2.eta_r,
                                  s2.eta_l, s2.tau_r, s2.tau_l) +
                d.phi_d_dot;
@@ -279,21 +277,21 @@ class Controller {
       d.b[k] = r.b;
     }
     d.n_obstacles = n;
-    if (P.method == Method::no_filter || !std::isfinite(d.w_star)) {
+    if (!std::isfinite(d.w_star) || !std::isfinite(d.u)) return fail(st | status::numerical_failure);
+    if (P.method == Method::no_filter) {
       d.filter = FilterResult{};
+      d.filter.w_unboxed = d.w_star;
       d.filter.w = std::clamp(d.w_star, -P.w_max, P.w_max);
       d.filter.modified = d.filter.w != d.w_star;
       for (std::size_t k = 0; k < n; ++k) {
         d.violation[k] = std::max(0.0, d.a[k] * d.filter.w - d.b[k]);
       }
-      if (d.filter.modified) st |= status::w_saturated;
     } else {
       d.filter = filter_.solve(d.w_star, d.a.data(), d.b.data(), n, P.w_max, d.violation.data());
       if (!d.filter.feasible) st |= status::filter_infeasible;
-      const double inner = std::clamp(d.w_star, d.filter.lower, d.filter.upper);
-      if (d.filter.feasible && inner != d.w_star) st |= status::filter_active;
-      if (std::abs(d.filter.w) >= P.w_max && std::abs(inner) > P.w_max) st |= status::w_saturated;
+      if (d.filter.w_unboxed != d.w_star) st |= status::filter_active;
     }
+    if (d.filter.w != d.filter.w_unboxed) st |= status::w_saturated;
     d.w_opt = d.filter.w;
     d.w = d.filter.w;
     for (std::size_t k = 0; k < n; ++k) {

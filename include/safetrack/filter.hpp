@@ -23,6 +23,7 @@ namespace safetrack {
 
 struct FilterResult {
   double w = 0.0;          //!< filtered angular speed w_opt [rad/s]
+  double w_unboxed = 0.0;  //!< the solution before the box |w| <= w_max was applied [rad/s]
   double lower = -kInf;    //!< max over A<0 rows of b/A (-inf when none) [rad/s]
   double upper = kInf;     //!< min over A>0 rows of b/A (+inf when none) [rad/s]
   bool feasible = true;    //!< QP (11) with the box has a solution
@@ -63,6 +64,7 @@ class AngularSpeedFilter {
       w = least_violation(a, b, n, r.upper, r.lower);
       r.feasible = false;
     }
+    r.w_unboxed = w;
     w = std::clamp(w, -w_max, w_max);
     r.w = w;
     r.modified = (w != w_star);

@@ -22,7 +22,13 @@ struct Transformed {
   double lam_r = 0.0;  //!< Lambda_ir = d zeta / d ebar_ir
   double lam_l = 0.0;  //!< Lambda_il = d zeta / d ebar_il
   bool saturated = false;  //!< the error is at or beyond a flexible bound (or S <= 0)
+  //! When saturated: e - e_in, the distance to the recovery point e_in at q = +-0.9 (same side);
+  //! the guidance law uses L (e - e_in) in place of L zeta / Lam, which vanishes at the edge.
+  double recovery = 0.0;
 };
+
+//! Normalised position of the recovery point used while an error is saturated.
+inline constexpr double kRecoveryQ = 0.9;
 
 //! Eqs. (5)-(6) with saturation: when |N/S| >= q_max (the error is at or outside the band, or
 //! the band is empty) q is clipped to +-q_max, so zeta and the Lambdas stay finite, and
@@ -43,6 +49,11 @@ inline Transformed transform_error(double e, double ebar_r, double ebar_l,
   // of Lam_r < 0 < Lam_l are kept. S is floored so an empty band gives large, finite values.
   const double Sp = std::max(S, 1e-12);
   const double ee = t.saturated ? 0.5 * (q * Sp + ebar_r - ebar_l) : e;
+  if (t.saturated) {
+    const double q_in = q >= 0.0 ? kRecoveryQ : -kRecoveryQ;
+    t.recovery = e - 0.5 * (q_in * Sp + ebar_r - ebar_l);
+    if (!std::isfinite(t.recovery)) t.recovery = 0.0;
+  }
   t.lam = g / Sp;
   t.lam_r = -g * (ee + ebar_l) / (Sp * Sp);
   t.lam_l = g * (ebar_r - ee) / (Sp * Sp);

@@ -22,12 +22,16 @@ enum class SurgeLaw {
 };
 
 //! The part of eq. (8) that does not depend on the robot's own speed, for error i:
-//! (L zeta + Lam_r e_r' + Lam_l e_l') / Lam + kappa (eta_r - eta_l) + tau_l - tau_r.
+//! (L zeta + Lam_r e_r' + Lam_l e_l') / Lam + kappa (eta_r - eta_l) + tau_l - tau_r
+//! (recovery form when the error is saturated, see Transformed::recovery).
 inline double guidance_feedback(double gain_L, double kappa, const Transformed& tr,
                                 const InflexibleBounds& b, double eta_r, double eta_l,
                                 double tau_r, double tau_l) {
-  return (gain_L * tr.zeta + tr.lam_r * b.e_r_dot + tr.lam_l * b.e_l_dot) / tr.lam +
-         kappa * (eta_r - eta_l) + tau_l - tau_r;
+  // Saturated (error at or outside its band): recovery feedback L (e - e_in) instead of
+  // L zeta / Lam = L S sin(pi q) / (2 pi), which goes to 0 at the edge (status bound_violation).
+  const double fb = tr.saturated ? gain_L * tr.recovery : gain_L * tr.zeta / tr.lam;
+  return fb + (tr.lam_r * b.e_r_dot + tr.lam_l * b.e_l_dot) / tr.lam + kappa * (eta_r - eta_l) +
+         tau_l - tau_r;
 }
 
 }  // namespace safetrack

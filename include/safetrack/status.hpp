@@ -15,12 +15,14 @@ inline constexpr std::uint32_t invalid_input = 1u << 0;
 inline constexpr std::uint32_t not_reset = 1u << 1;
 //! More obstacles than ControllerParams::max_obstacles: zero command (none may be ignored).
 inline constexpr std::uint32_t too_many_obstacles = 1u << 2;
-//! e1 < e1_min: phi_d is held at its last well-defined value and phi_d' uses e1 = e1_min.
+//! e1 < e1_min: phi_d is held at its last well-defined value and phi_d' = 0.
 inline constexpr std::uint32_t e1_floor = 1u << 3;
-//! cos(e2) < cos_e2_min (|e2| near or beyond pi/2): u* = A / cos_e2_min.
+//! |cos(e2)| < cos_e2_min (|e2| near pi/2), exact surge law only: u* = A cos(e2) / cos_e2_min^2
+//! (continuous and bounded; u* = A / cos(e2) exactly outside this band, for either sign).
 inline constexpr std::uint32_t e2_singular = 1u << 4;
-//! An error at or beyond its flexible bound: zeta saturated at tan(pi q_max / 2); the
-//! performance guarantee is lost until the error is back inside.
+//! An error at or beyond its flexible bound: zeta saturated at tan(pi q_max / 2) and the guidance
+//! law switches to recovery, L (e - e_in) with e_in at q = +-0.9 inside the band, while following
+//! the bound's motion; the performance guarantee is lost until the error is back inside.
 inline constexpr std::uint32_t bound_violation = 1u << 5;
 //! QP (11) infeasible: least-violation fallback (box kept hard); safety is not guaranteed.
 inline constexpr std::uint32_t filter_infeasible = 1u << 6;

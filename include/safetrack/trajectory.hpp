@@ -68,7 +68,8 @@ struct Lemniscate {
 
 //! A C1 trajectory through samples (t_k, p_k, v_k): cubic Hermite interpolation per interval.
 //! Before the first time the first sample is held, after the last the last one, both with zero
-//! velocity (a robot waits at the start and stops at the end).
+//! velocity (a robot waits at the start and stops at the end); at t_0 and t_N exactly the given
+//! velocities are returned.
 class SampledTrajectory {
  public:
   SampledTrajectory() = default;
@@ -102,8 +103,9 @@ class SampledTrajectory {
 
   ReferenceSample sample(double t) const {
     if (t_.empty()) return {};
-    if (!(t > t_.front())) return ReferenceSample{p_.front(), Vec2::Zero()};
-    if (!(t < t_.back())) return ReferenceSample{p_.back(), Vec2::Zero()};
+    if (t < t_.front() || std::isnan(t)) return ReferenceSample{p_.front(), Vec2::Zero()};
+    if (t > t_.back()) return ReferenceSample{p_.back(), Vec2::Zero()};
+    if (t == t_.back()) return ReferenceSample{p_.back(), v_.back()};
     const auto it = std::upper_bound(t_.begin(), t_.end(), t);
     const std::size_t k = static_cast<std::size_t>(it - t_.begin()) - 1;
     const double h = t_[k + 1] - t_[k];

@@ -33,17 +33,11 @@ inline Pose integrate_exact(const Pose& p, double u, double w, double dt) {
   const double dphi = w * dt;
   const double phi1 = p.phi + dphi;
   // sinc-style expressions stay accurate for small |w dt|.
-  double sx, sy;  // integral of (cos, sin)(phi(t)) dt over the step, divided by dt
-  if (std::abs(dphi) < 1e-6) {
-    const double c = std::cos(p.phi + 0.5 * dphi), s = std::sin(p.phi + 0.5 * dphi);
-    const double k = 1.0 - dphi * dphi / 24.0;  // sin(d/2)/(d/2) series
-    sx = c * k;
-    sy = s * k;
-  } else {
-    sx = (std::sin(phi1) - std::sin(p.phi)) / dphi;
-    sy = (std::cos(p.phi) - std::cos(phi1)) / dphi;
-  }
-  return Pose{p.x + u * dt * sx, p.y + u * dt * sy, phi1};
+  // Mean of (cos, sin)(phi(t)) over the step: (cos, sin)(phi + d/2) sin(d/2) / (d/2).
+  const double half = 0.5 * dphi;
+  const double k = std::abs(half) < 1e-4 ? 1.0 - half * half / 6.0 : std::sin(half) / half;
+  const double mid = p.phi + half;
+  return Pose{p.x + u * dt * k * std::cos(mid), p.y + u * dt * k * std::sin(mid), phi1};
 }
 
 }  // namespace safetrack

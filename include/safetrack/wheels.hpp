@@ -101,7 +101,9 @@ WheelCommand<Wheels> wheel_command(const Wheels& wheels, double u, double w) noe
   if (peak > wheels.max_wheel_speed) {
     c.scale = wheels.max_wheel_speed / peak;
     c.saturated = true;
-    for (double& s : c.speeds) s *= c.scale;
+    // Clamp after scaling: s * (max / peak) can round to max (1 + 2^-52).
+    for (double& s : c.speeds)
+      s = std::clamp(s * c.scale, -wheels.max_wheel_speed, wheels.max_wheel_speed);
   }
   c.u = u * c.scale;
   c.w = w * c.scale;

@@ -1,0 +1,303 @@
+//! \file wrap_controller.cpp
+//! Controller (eqs. 2-11 in one step), Command, ResetReport and the Diagnostics snapshot.
+
+#include "common.hpp"
+
+namespace safetrack_py {
+
+namespace {
+
+using safetrack::Command;
+using safetrack::Controller;
+using safetrack::ReferenceSample;
+using safetrack::ResetReport;
+
+template <class F>
+py::array_t<double> pair(const safetrack::Diagnostics& d, F f) {
+  return to_array({f(d.err[0]), f(d.err[1])});
+}
+
+template <class F>
+void def_pair(py::class_<DiagnosticsSnapshot>& c, const char* name, F f, const char* doc) {
+  c.def_property_readonly(
+      name, [f](const DiagnosticsSnapshot& s) { return pair(s.d, f); }, doc);
+}
+
+template <class F>
+void def_scalar(py::class_<DiagnosticsSnapshot>& c, const char* name, F f, const char* doc) {
+  c.def_property_readonly(
+      name, [f](const DiagnosticsSnapshot& s) { return f(s.d); }, doc);
+}
+
+void def_per_obstacle(py::class_<DiagnosticsSnapshot>& c, const char* name,
+                      std::vector<double> safetrack::Diagnostics::*pm, const char* doc) {
+  c.def_property_readonly(
+      name,
+      [pm](const DiagnosticsSnapshot& s) {
+        const auto& v = s.d.*pm;
+        return to_array(v.data(), v.size());
+      },
+      doc);
+}
+
+void def_per_obstacle(py::class_<DiagnosticsSnapshot>& c, const char* name,
+                      std::vector<std::uint8_t> safetrack::Diagnostics::*pm, const char* doc) {
+  c.def_property_readonly(
+      name,
+      [pm](const DiagnosticsSnapshot& s) {
+        const auto& v = s.d.*pm;
+        return to_bool_array(v.data(), v.size());
+      },
+      doc);
+}
+
+const char* const kDiagNames[] = {
+    "t",          "e",          "e_dot",     "ebar_r",   "ebar_l",     "e_r",
+    "e_l",        "e_r_dot",    "e_l_dot",   "rho",      "rho_dot",    "sign",
+    "eta",        "eta_dot",    "tau_bounds", "gains",   "zeta",       "q",
+    "lam",        "lam_r",      "lam_l",     "saturated", "phi_d",     "phi_d_dot",
+    "tau",        "a_surge",    "u_star",    "w_star",   "w_opt",      "u",
+    "w",          "status",     "n_obstacles", "h",      "a",          "b",
+    "distance",   "tau_o",      "violation", "active",   "infeasible", "filter_lower",
+    "filter_upper", "filter_feasible", "filter_modified", "filter_violated",
+    "filter_max_violation"};
+
+std::string command_repr(const Command& c) {
+  return "Command(u=" + fmt_value(c.u) + ", w=" + fmt_value(c.w) +
+         ", status=" + safetrack::status::to_string(c.status) + ")";
+}
+
+}  // namespace
+
+void wrap_controller(py::module_& m) {
+  using safetrack::ErrorSignals;
+
+  // ---- Command ------------------------------------------------------------------------------
+  py::class_<Command> cmd(m, "Command", "Body command sent to the robot, with status bits.");
+  cmd.def(py::init([](double u, double w, std::uint32_t status) { return Command{u, w, status}; }),
+          py::arg("u") = 0.0, py::arg("w") = 0.0, py::arg("status") = 0u);
+  def_value_type<false>(cmd, "Command", field("u", &Command::u, "surge speed [m/s]"),
+                 field("w", &Command::w, "angular speed [rad/s]"),
+                 field("status", &Command::status, "status bits (safetrack.status / Status)"));
+  cmd.def("__repr__", &command_repr);
+  cmd.def_property_readonly(
+      "status_string", [](const Command& c) { return safetrack::status::to_string(c.status); },
+      "'ok' or the names of the set status bits joined by '|'.");
+  cmd.def(
+      "__iter__",
+      [](const Command& c) { return py::iter(py::make_tuple(c.u, c.w, c.status)); },
+      "Unpack as u, w, status = command.");
+
+  // ---- ResetReport --------------------------------------------------------------------------
+  py::class_<ResetReport> rr(m, "ResetReport", "What Controller.reset() found at t0.");
+  rr.def(py::init<>());
+  def_value_type(rr, "ResetReport",
+                 field("in_safe_sets", &ResetReport::in_safe_sets,
+                       "h_o(t0) >= 0 for every obstacle (Theorem 1's condition)"),
+                 field("min_h", &ResetReport::min_h, "min_o h_o(t0) [m^2] (inf: no obstacle)"),
+                 field("first_unsafe", &ResetReport::first_unsafe,
+                       "index of the first obstacle with h_o(t0) < 0, or -1"),
+                 field("e1", &ResetReport::e1, "initial distance error [m]"),
+                 field("e2", &ResetReport::e2, "initial heading error [rad]"));
+
+  // ---- Diagnostics snapshot -----------------------------------------------------------------
+  py::class_<DiagnosticsSnapshot> dg(
+      m, "Diagnostics",
+      "A copy of every signal computed by the last Controller.step()/evaluate(). Pairs are "
+      "(e1, e2) [m, rad]; 4-arrays are in the order (1r, 1l, 2r, 2l); per-obstacle arrays have "
+      "n_obstacles entries.");
+  def_scalar(dg, "t", [](const safetrack::Diagnostics& d) { return d.t; }, "time of the step [s]");
+  def_pair(dg, "e", [](const ErrorSignals& s) { return s.e; },
+           "errors (e1 [m], e2 [rad]), eq. (2)");
+  def_pair(dg, "e_dot", [](const ErrorSignals& s) { return s.e_dot; },
+           "error rates with the applied (u, w)");
+  def_pair(dg, "ebar_r", [](const ErrorSignals& s) { return s.ebar_r; },
+           "flexible upper bounds ebar_r = e_r + eta_r, eq. (4)");
+  def_pair(dg, "ebar_l", [](const ErrorSignals& s) { return s.ebar_l; },
+           "flexible lower bounds: band is (-ebar_l, ebar_r), eq. (4)");
+  def_pair(dg, "e_r", [](const ErrorSignals& s) { return s.inflexible.e_r; },
+           "inflexible upper bounds e_r, eq. (3)");
+  def_pair(dg, "e_l", [](const ErrorSignals& s) { return s.inflexible.e_l; },
+           "inflexible lower bounds e_l (the bound is -e_l), eq. (3)");
+  def_pair(dg, "e_r_dot", [](const ErrorSignals& s) { return s.inflexible.e_r_dot; }, "e_r'");
+  def_pair(dg, "e_l_dot", [](const ErrorSignals& s) { return s.inflexible.e_l_dot; }, "e_l'");
+  def_pair(dg, "rho", [](const ErrorSignals& s) { return s.inflexible.rho; },
+           "performance functions rho(t), eq. (3)");
+  def_pair(dg, "rho_dot", [](const ErrorSignals& s) { return s.inflexible.rho_dot; }, "rho'(t)");
+  def_pair(dg, "sign", [](const ErrorSignals& s) { return s.sign; }, "s = sign(e(t0))");
+  def_scalar(
+      dg, "eta",
+      [](const safetrack::Diagnostics& d) {
+        return to_array({d.err[0].eta_r, d.err[0].eta_l, d.err[1].eta_r, d.err[1].eta_l});
+      },
+      "auxiliary states eta at t (1r, 1l, 2r, 2l), eq. (7)");
+  def_scalar(
+      dg, "eta_dot",
+      [](const safetrack::Diagnostics& d) {
+        return to_array(
+            {d.err[0].eta_r_dot, d.err[0].eta_l_dot, d.err[1].eta_r_dot, d.err[1].eta_l_dot});
+      },
+      "eta' from the right-hand side of eq. (7) at t (inf when saturated)");
+  def_scalar(
+      dg, "tau_bounds",
+      [](const safetrack::Diagnostics& d) {
+        return to_array({d.err[0].tau_r, d.err[0].tau_l, d.err[1].tau_r, d.err[1].tau_l});
+      },
+      "inputs tau of eq. (7) per bound (tau * tau_scale)");
+  def_scalar(
+      dg, "gains",
+      [](const safetrack::Diagnostics& d) {
+        return to_array({d.err[0].gain_r, d.err[0].gain_l, d.err[1].gain_r, d.err[1].gain_l});
+      },
+      "gains c_r = -Lam/Lam_r, c_l = Lam/Lam_l of eq. (7)");
+  def_pair(dg, "zeta", [](const ErrorSignals& s) { return s.transform.zeta; },
+           "transformed errors, eq. (6)");
+  def_pair(dg, "q", [](const ErrorSignals& s) { return s.transform.q; }, "N / S in (-1, 1)");
+  def_pair(dg, "lam", [](const ErrorSignals& s) { return s.transform.lam; },
+           "Lambda = d zeta / d e");
+  def_pair(dg, "lam_r", [](const ErrorSignals& s) { return s.transform.lam_r; },
+           "Lambda_r = d zeta / d ebar_r");
+  def_pair(dg, "lam_l", [](const ErrorSignals& s) { return s.transform.lam_l; },
+           "Lambda_l = d zeta / d ebar_l");
+  def_scalar(
+      dg, "saturated",
+      [](const safetrack::Diagnostics& d) {
+        const std::uint8_t v[2] = {d.err[0].transform.saturated, d.err[1].transform.saturated};
+        return to_bool_array(v, 2);
+      },
+      "error at or beyond its flexible bound (e1, e2)");
+  def_scalar(dg, "phi_d", [](const safetrack::Diagnostics& d) { return d.phi_d; },
+             "desired heading (held while e1 < e1_min) [rad]");
+  def_scalar(dg, "phi_d_dot", [](const safetrack::Diagnostics& d) { return d.phi_d_dot; },
+             "phi_d' with the applied u [rad/s]");
+  def_scalar(dg, "tau", [](const safetrack::Diagnostics& d) { return d.tau; },
+             "combined obstacle input before tau_scale");
+  def_scalar(dg, "a_surge", [](const safetrack::Diagnostics& d) { return d.a_surge; },
+             "A of u* = A / cos(e2) [m/s], eq. (8)");
+  def_scalar(dg, "u_star", [](const safetrack::Diagnostics& d) { return d.u_star; },
+             "u* of eq. (8) [m/s]");
+  def_scalar(dg, "w_star", [](const safetrack::Diagnostics& d) { return d.w_star; },
+             "w* of eq. (8) [rad/s]");
+  def_scalar(dg, "w_opt", [](const safetrack::Diagnostics& d) { return d.w_opt; },
+             "filtered w of QP (11) [rad/s]");
+  def_scalar(dg, "u", [](const safetrack::Diagnostics& d) { return d.u; },
+             "applied surge speed (after u_max) [m/s]");
+  def_scalar(dg, "w", [](const safetrack::Diagnostics& d) { return d.w; },
+             "applied angular speed [rad/s]");
+  def_scalar(dg, "status", [](const safetrack::Diagnostics& d) { return d.status; },
+             "status bits of the step");
+  def_scalar(dg, "n_obstacles", [](const safetrack::Diagnostics& d) { return d.n_obstacles; },
+             "number of obstacles of the step (0 after a zero command)");
+  def_per_obstacle(dg, "h", &safetrack::Diagnostics::h, "h_o, eq. (9) [m^2]");
+  def_per_obstacle(dg, "a", &safetrack::Diagnostics::a, "A_o of (11) [m^2]");
+  def_per_obstacle(dg, "b", &safetrack::Diagnostics::b, "b_o of (11) [m^2/s]");
+  def_per_obstacle(dg, "distance", &safetrack::Diagnostics::distance, "d_o [m]");
+  def_per_obstacle(dg, "tau_o", &safetrack::Diagnostics::tau_o, "per-obstacle tau of eq. (7)");
+  def_per_obstacle(dg, "violation", &safetrack::Diagnostics::violation,
+                   "(A_o w - b_o)_+ at the applied w [m^2/s]");
+  def_per_obstacle(dg, "active", &safetrack::Diagnostics::active, "row binding at the applied w");
+  def_per_obstacle(dg, "infeasible", &safetrack::Diagnostics::infeasible,
+                   "row violated at the applied w");
+  def_scalar(dg, "filter_lower", [](const safetrack::Diagnostics& d) { return d.filter.lower; },
+             "max lower bound b/A of the rows with A < 0 [rad/s]");
+  def_scalar(dg, "filter_upper", [](const safetrack::Diagnostics& d) { return d.filter.upper; },
+             "min upper bound b/A of the rows with A > 0 [rad/s]");
+  def_scalar(dg, "filter_feasible",
+             [](const safetrack::Diagnostics& d) { return d.filter.feasible; },
+             "QP (11) feasible");
+  def_scalar(dg, "filter_modified",
+             [](const safetrack::Diagnostics& d) { return d.filter.modified; },
+             "the filter (or the w_max box) changed w*");
+  def_scalar(dg, "filter_violated",
+             [](const safetrack::Diagnostics& d) { return d.filter.violated; },
+             "number of violated rows");
+  def_scalar(dg, "filter_max_violation",
+             [](const safetrack::Diagnostics& d) { return d.filter.max_violation; },
+             "max_k (A_k w - b_k)_+ [m^2/s]");
+  def_scalar(dg, "filter", [](const safetrack::Diagnostics& d) { return d.filter; },
+             "the FilterResult of the step");
+  dg.def(
+      "as_dict",
+      [](const py::object& self) {
+        py::typing::Dict<py::str, py::object> out;
+        for (const char* n : kDiagNames) out[n] = self.attr(n);
+        return out;
+      },
+      "Every attribute as a dict name -> value.");
+  dg.def("__repr__", [](const DiagnosticsSnapshot& s) {
+    return "Diagnostics(t=" + fmt_value(s.d.t) + ", e=[" + fmt_value(s.d.err[0].e) + ", " +
+           fmt_value(s.d.err[1].e) + "], u=" + fmt_value(s.d.u) + ", w=" + fmt_value(s.d.w) +
+           ", n_obstacles=" + std::to_string(s.d.n_obstacles) +
+           ", status=" + safetrack::status::to_string(s.d.status) + ")";
+  });
+
+  // ---- Controller ---------------------------------------------------------------------------
+  py::class_<Controller> ctl(
+      m, "Controller",
+      "The safety-critical performance-guaranteed tracking controller, eqs. (2)-(11). "
+      "step(t, ...) computes the command from the state at t and advances eta exactly over the "
+      "hold interval dt (the next call is expected at t + dt). step() never raises and never "
+      "returns a non-finite command: problems are reported in Command.status.");
+  ctl.def(py::init<const safetrack::ControllerParams&>(), py::arg("params"),
+          "Validate the parameters (ValueError naming parameter, value and allowed range).");
+  ctl.def_property_readonly(
+      "params", [](const Controller& c) { return c.params(); }, "A copy of the parameters.");
+  ctl.def_property_readonly("is_reset", &Controller::is_reset, "reset() has been called.");
+  ctl.def_property_readonly("t0", &Controller::t0, "Start time of the last reset() [s].");
+  ctl.def_property_readonly(
+      "eta",
+      [](const Controller& c) {
+        const auto e = c.eta();
+        return to_array(e.begin(), 4);
+      },
+      "Auxiliary states eta (1r, 1l, 2r, 2l), eq. (7), for the next step's time.");
+  ctl.def(
+      "set_eta", [](Controller& c, const DoublesIn<4>& eta) { c.set_eta(eta.v); },
+      py::arg("eta"),
+      "Overwrite eta (1r, 1l, 2r, 2l), each finite and >= 0 (ValueError otherwise).");
+  ctl.def(
+      "reset",
+      [](Controller& c, double t0, const safetrack::Pose& pose, const Vec2In& p_d,
+         const Vec2In& v_d, const ObstaclesIn& obstacles) {
+        return c.reset(t0, pose, ReferenceSample{p_d.v, v_d.v}, obstacles.span());
+      },
+      py::arg("t0"), py::arg("pose"), py::arg("p_d"), py::arg("v_d"),
+      py::arg("obstacles") = py::tuple(),
+      "Start tracking at t0 [s] from pose [x, y, phi] with reference p_d [m], v_d [m/s]: fixes "
+      "s = sign(e(t0)), sets eta = 0. ValueError for non-finite input, e1(t0) < e1_min, an "
+      "initial error outside its funnel, or an invalid obstacle. Reports whether p(t0) is in "
+      "every safe set.");
+  ctl.def(
+      "step",
+      [](Controller& c, double t, const safetrack::Pose& pose, const Vec2In& p_d,
+         const Vec2In& v_d, const ObstaclesIn& obstacles, double dt) {
+        return c.step(t, pose, ReferenceSample{p_d.v, v_d.v}, obstacles.span(), dt);
+      },
+      py::arg("t"), py::arg("pose"), py::arg("p_d"), py::arg("v_d"), py::arg("obstacles"),
+      py::arg("dt"),
+      "One control step at t [s] with hold interval dt [s] > 0: evaluate() then advance(dt). "
+      "pose [x, y, phi]; p_d [m], v_d [m/s]; obstacles at their current centres (None or [] "
+      "for none). Never raises.");
+  ctl.def(
+      "evaluate",
+      [](Controller& c, double t, const safetrack::Pose& pose, const Vec2In& p_d,
+         const Vec2In& v_d, const ObstaclesIn& obstacles) {
+        return c.evaluate(t, pose, ReferenceSample{p_d.v, v_d.v}, obstacles.span());
+      },
+      py::arg("t"), py::arg("pose"), py::arg("p_d"), py::arg("v_d"),
+      py::arg("obstacles") = py::tuple(),
+      "Command and diagnostics at (t, pose) from the current eta without changing the state.");
+  ctl.def("advance", &Controller::advance, py::arg("dt"),
+          "Advance eta over dt [s] with the exact frozen-coefficient solution of eq. (7), using "
+          "the last evaluate().");
+  ctl.def_property_readonly(
+      "diagnostics", [](const Controller& c) { return DiagnosticsSnapshot(c.diagnostics()); },
+      "A copy (Diagnostics) of every signal of the last step.");
+  ctl.def("__repr__", [](const Controller& c) {
+    return std::string("Controller(method=") +
+           py::str(py::cast(c.params().method)).cast<std::string>() +
+           ", is_reset=" + fmt_value(c.is_reset()) + ")";
+  });
+}
+
+}  // namespace safetrack_py

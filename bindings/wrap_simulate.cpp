@@ -1,0 +1,264 @@
+//! \file wrap_simulate.cpp
+//! Closed-loop simulation (simulator.hpp) and its recorded signals as read-only numpy views.
+
+#include "common.hpp"
+
+namespace safetrack_py {
+
+namespace {
+
+using safetrack::SimulationResult;
+using DoubleColumn = std::vector<double> SimulationResult::*;
+
+struct ColumnInfo {
+  const char* name;
+  DoubleColumn ptr;
+  const char* doc;
+};
+
+const ColumnInfo kScalarColumns[] = {
+    {"t", &SimulationResult::t, "time of each recorded step [s]"},
+    {"x", &SimulationResult::x, "x [m]"},
+    {"y", &SimulationResult::y, "y [m]"},
+    {"phi", &SimulationResult::phi, "heading [rad] (not wrapped)"},
+    {"e1", &SimulationResult::e1, "distance error e1 [m], eq. (2)"},
+    {"e2", &SimulationResult::e2, "heading error e2 [rad], eq. (2)"},
+    {"phi_d", &SimulationResult::phi_d, "desired heading [rad]"},
+    {"e1_upper", &SimulationResult::e1_upper, "flexible upper bound ebar_1r [m], eq. (4)"},
+    {"e1_lower", &SimulationResult::e1_lower, "flexible lower bound -ebar_1l [m], eq. (4)"},
+    {"e2_upper", &SimulationResult::e2_upper, "flexible upper bound ebar_2r [rad], eq. (4)"},
+    {"e2_lower", &SimulationResult::e2_lower, "flexible lower bound -ebar_2l [rad], eq. (4)"},
+    {"e1_upper_inflexible", &SimulationResult::e1_upper_inflexible,
+     "inflexible upper bound e_1r [m], eq. (3)"},
+    {"e1_lower_inflexible", &SimulationResult::e1_lower_inflexible,
+     "inflexible lower bound -e_1l [m], eq. (3)"},
+    {"e2_upper_inflexible", &SimulationResult::e2_upper_inflexible,
+     "inflexible upper bound e_2r [rad], eq. (3)"},
+    {"e2_lower_inflexible", &SimulationResult::e2_lower_inflexible,
+     "inflexible lower bound -e_2l [rad], eq. (3)"},
+    {"eta_1r", &SimulationResult::eta_1r, "auxiliary state eta_1r, eq. (7)"},
+    {"eta_1l", &SimulationResult::eta_1l, "auxiliary state eta_1l, eq. (7)"},
+    {"eta_2r", &SimulationResult::eta_2r, "auxiliary state eta_2r, eq. (7)"},
+    {"eta_2l", &SimulationResult::eta_2l, "auxiliary state eta_2l, eq. (7)"},
+    {"zeta_1", &SimulationResult::zeta_1, "transformed error zeta_1, eq. (6)"},
+    {"zeta_2", &SimulationResult::zeta_2, "transformed error zeta_2, eq. (6)"},
+    {"tau", &SimulationResult::tau, "combined obstacle input tau, eq. (7)"},
+    {"u_star", &SimulationResult::u_star, "u* of eq. (8) [m/s]"},
+    {"w_star", &SimulationResult::w_star, "w* of eq. (8) [rad/s]"},
+    {"w_opt", &SimulationResult::w_opt, "filtered w of QP (11) [rad/s]"},
+    {"u", &SimulationResult::u, "applied surge speed [m/s]"},
+    {"w", &SimulationResult::w, "applied angular speed [rad/s]"},
+};
+
+const ColumnInfo kObstacleColumns[] = {
+    {"h", &SimulationResult::h, "h_o of eq. (9) [m^2], (rows, n_obstacles)"},
+    {"distance", &SimulationResult::distance, "d_o [m], (rows, n_obstacles)"},
+    {"cbf_a", &SimulationResult::cbf_a, "A_o of (11) [m^2], (rows, n_obstacles)"},
+    {"cbf_b", &SimulationResult::cbf_b, "b_o of (11) [m^2/s], (rows, n_obstacles)"},
+};
+
+//! Read-only numpy view of a recorded vector (no copy); `base` (the Python SimulationResult)
+//! keeps the buffer alive. Stored as T, exposed with element type E (uint8 -> bool).
+template <class E, class T>
+py::array_t<E> view(const std::vector<T>& v, std::vector<py::ssize_t> shape, py::handle base) {
+  static_assert(sizeof(E) == sizeof(T), "element sizes differ");
+  const py::dtype dt = py::dtype::of<E>();
+  std::vector<py::ssize_t> strides(shape.size());
+  py::ssize_t s = static_cast<py::ssize_t>(sizeof(T));
+  for (std::size_t i = shape.size(); i-- > 0;) {
+    strides[i] = s;
+    s *= shape[i];
+  }
+  py::array a(dt, shape, strides, v.empty() ? nullptr : v.data(), base);
+  set_readonly(a);
+  return py::reinterpret_borrow<py::array_t<E>>(a);
+}
+
+py::ssize_t rows_of(const SimulationResult& r) { return static_cast<py::ssize_t>(r.rows()); }
+
+py::array_t<double> obstacle_view(const SimulationResult& r, const std::vector<double>& v,
+                                  py::handle base) {
+  return view<double>(v, {rows_of(r), static_cast<py::ssize_t>(r.n_obstacles)}, base);
+}
+
+py::array_t<bool> active_view(const SimulationResult& r, py::handle base) {
+  return view<bool>(r.active, {rows_of(r), static_cast<py::ssize_t>(r.n_obstacles)}, base);
+}
+
+py::array_t<std::uint32_t> status_view(const SimulationResult& r, py::handle base) {
+  return view<std::uint32_t>(r.status, {rows_of(r)}, base);
+}
+
+template <class T>
+std::vector<T> from_array(const py::handle& h, std::size_t expected, const char* name) {
+  auto a = py::array_t<T, py::array::forcecast | py::array::c_style>::ensure(h);
+  if (!a) throw py::value_error(std::string("SimulationResult: bad pickled column ") + name);
+  if (static_cast<std::size_t>(a.size()) != expected)
+    throw py::value_error(std::string("SimulationResult: pickled column ") + name + " has " +
+                          std::to_string(a.size()) + " values, expected " +
+                          std::to_string(expected));
+  return std::vector<T>(a.data(), a.data() + a.size());
+}
+
+py::dict get_state(const py::object& self) {
+  const auto& r = self.cast<const SimulationResult&>();
+  py::dict d;
+  d["n_obstacles"] = r.n_obstacles;
+  for (const auto& c : kScalarColumns) d[c.name] = self.attr(c.name);
+  for (const auto& c : kObstacleColumns) d[c.name] = self.attr(c.name);
+  d["status"] = self.attr("status");
+  d["active"] = self.attr("active");
+  d["completed"] = r.completed;
+  d["failure_status"] = r.failure_status;
+  d["failure_time"] = r.failure_time;
+  d["final_pose"] = py::cast(r.final_pose);
+  d["reset_report"] = r.reset_report;
+  d["steps"] = r.steps;
+  return d;
+}
+
+SimulationResult set_state(const py::dict& d) {
+  SimulationResult r;
+  r.n_obstacles = d["n_obstacles"].cast<std::size_t>();
+  const std::size_t rows = static_cast<std::size_t>(py::len(d["t"]));
+  for (const auto& c : kScalarColumns) r.*(c.ptr) = from_array<double>(d[c.name], rows, c.name);
+  for (const auto& c : kObstacleColumns)
+    r.*(c.ptr) = from_array<double>(d[c.name], rows * r.n_obstacles, c.name);
+  r.status = from_array<std::uint32_t>(d["status"], rows, "status");
+  {
+    auto a = py::array_t<bool, py::array::forcecast | py::array::c_style>::ensure(d["active"]);
+    if (!a || static_cast<std::size_t>(a.size()) != rows * r.n_obstacles)
+      throw py::value_error("SimulationResult: bad pickled column active");
+    r.active.assign(a.data(), a.data() + a.size());
+  }
+  r.completed = d["completed"].cast<bool>();
+  r.failure_status = d["failure_status"].cast<std::uint32_t>();
+  r.failure_time = d["failure_time"].cast<double>();
+  r.final_pose = d["final_pose"].cast<safetrack::Pose>();
+  r.reset_report = d["reset_report"].cast<safetrack::ResetReport>();
+  r.steps = d["steps"].cast<std::size_t>();
+  return r;
+}
+
+}  // namespace
+
+void wrap_simulate(py::module_& m) {
+  using safetrack::Integrator;
+
+  py::class_<SimulationResult> sr(
+      m, "SimulationResult",
+      "Recorded signals of simulate(): row k is the state at t[k] and the command held on "
+      "[t[k], t[k] + dt). Arrays are read-only views of the C++ buffers (no copy); per-obstacle "
+      "arrays have shape (rows, n_obstacles) and are NaN on zero-command rows.");
+  for (const auto& c : kScalarColumns) {
+    const DoubleColumn ptr = c.ptr;
+    sr.def_property_readonly(
+        c.name,
+        [ptr](const py::object& self) {
+          const auto& r = self.cast<const SimulationResult&>();
+          return view<double>(r.*ptr, {rows_of(r)}, self);
+        },
+        (std::string(c.doc) + ", ndarray float64 (rows,)").c_str());
+  }
+  for (const auto& c : kObstacleColumns) {
+    const DoubleColumn ptr = c.ptr;
+    sr.def_property_readonly(
+        c.name,
+        [ptr](const py::object& self) {
+          const auto& r = self.cast<const SimulationResult&>();
+          return obstacle_view(r, r.*ptr, self);
+        },
+        (std::string(c.doc) + ", ndarray float64").c_str());
+  }
+  sr.def_property_readonly(
+      "active",
+      [](const py::object& self) {
+        return active_view(self.cast<const SimulationResult&>(), self);
+      },
+      "CBF row binding at the applied w, ndarray bool (rows, n_obstacles)");
+  sr.def_property_readonly(
+      "status",
+      [](const py::object& self) {
+        return status_view(self.cast<const SimulationResult&>(), self);
+      },
+      "status bits of each recorded step, ndarray uint32 (rows,)");
+  sr.def_readonly("n_obstacles", &SimulationResult::n_obstacles, "number of obstacles");
+  sr.def_readonly("completed", &SimulationResult::completed,
+                  "reached t_final without a stop_on status");
+  sr.def_readonly("failure_status", &SimulationResult::failure_status,
+                  "status of the stopping step (0 when completed)");
+  sr.def_readonly("failure_time", &SimulationResult::failure_time,
+                  "t of the stopping step [s] (0 when completed)");
+  sr.def_property_readonly(
+      "final_pose", [](const SimulationResult& r) { return r.final_pose; },
+      "pose [x, y, phi] at the end of the run, ndarray (3,)");
+  sr.def_readonly("steps", &SimulationResult::steps, "control steps taken");
+  sr.def_readonly("reset_report", &SimulationResult::reset_report,
+                  "what Controller.reset() found at t0");
+  sr.def_property_readonly("rows", &SimulationResult::rows, "number of recorded rows");
+  sr.def("__len__", &SimulationResult::rows, "Number of recorded rows.");
+  sr.def(
+      "as_dict",
+      [](const py::object& self) {
+        py::typing::Dict<py::str, py::array> d;
+        for (const auto& c : kScalarColumns) d[c.name] = self.attr(c.name);
+        d["status"] = self.attr("status");
+        for (const auto& c : kObstacleColumns) d[c.name] = self.attr(c.name);
+        d["active"] = self.attr("active");
+        return d;
+      },
+      "Every recorded signal as a dict name -> ndarray (read-only views).");
+  sr.def("__repr__", [](const SimulationResult& r) {
+    std::string s = "SimulationResult(rows=" + std::to_string(r.rows()) +
+                    ", steps=" + std::to_string(r.steps) +
+                    ", n_obstacles=" + std::to_string(r.n_obstacles) +
+                    ", completed=" + fmt_value(r.completed);
+    if (!r.completed)
+      s += ", failure_time=" + fmt_value(r.failure_time) +
+           ", failure_status=" + safetrack::status::to_string(r.failure_status);
+    return s + ")";
+  });
+  sr.def(py::pickle(&get_state, &set_state));
+
+  const safetrack::SimulationOptions defaults{};
+  m.def(
+      "simulate",
+      [](const safetrack::ControllerParams& params, const TrajectoryIn& reference,
+         const ObstaclesIn& obstacles, const safetrack::Pose& initial_pose, double t_final,
+         double dt, double t0, const std::variant<Integrator, std::string>& integrator,
+         int substeps, std::size_t record_every, std::optional<std::uint32_t> stop_on) {
+        safetrack::SimulationOptions opt;
+        opt.t0 = t0;
+        opt.t_final = t_final;
+        opt.dt = dt;
+        opt.integrator = enum_from(integrator, "integrator");
+        opt.substeps = substeps;
+        opt.record_every = record_every;
+        if (stop_on) opt.stop_on = *stop_on;
+        // Copies taken with the GIL held; the C++ run releases it.
+        const safetrack::ControllerParams p = params;
+        const safetrack::Trajectory& ref = reference.value;  // already a copy
+        const std::vector<safetrack::Obstacle> obs = obstacles.v;
+        const safetrack::Pose pose = initial_pose;
+        SimulationResult r;
+        {
+          py::gil_scoped_release release;
+          r = safetrack::simulate(p, ref, obs, pose, opt);
+        }
+        return r;
+      },
+      py::arg("params"), py::arg("reference"), py::arg("obstacles"), py::arg("initial_pose"),
+      py::kw_only(), py::arg("t_final") = defaults.t_final, py::arg("dt") = defaults.dt,
+      py::arg("t0") = defaults.t0, py::arg("integrator") = defaults.integrator,
+      py::arg("substeps") = defaults.substeps, py::arg("record_every") = defaults.record_every,
+      py::arg("stop_on") = py::none(),
+      "Closed-loop simulation: the Controller as a zero-order hold at dt [s], the unicycle (1) "
+      "integrated over each hold (Integrator.rk4 or .exact, `substeps` steps), "
+      "constant-velocity obstacles (position is the centre at t = 0), every signal recorded "
+      "every `record_every` steps. Stops at the first step whose status has a bit of stop_on "
+      "(None: zero_command | bound_violation | e2_singular | e1_floor; 0: never). ValueError "
+      "for invalid parameters, options, obstacles or an initial state outside the funnels. The "
+      "GIL is released during the run.");
+}
+
+}  // namespace safetrack_py

@@ -1,0 +1,142 @@
+"""safetrack: safety-critical, performance-guaranteed trajectory tracking for unicycle robots.
+
+Flexible performance funnels (eqs. 3-7), the position-heading control barrier function (9)-(10)
+and the closed-form filter of QP (11), implemented in a header-only C++17 library; this package
+re-exports its pybind11 bindings (``safetrack._core``). Units: metres, seconds, radians.
+"""
+
+from __future__ import annotations
+
+import enum
+
+from . import _core
+from ._core import (
+    AuxiliaryGains,
+    CbfRow,
+    Circle,
+    Command,
+    Controller,
+    ControllerParams,
+    Diagnostics,
+    DifferentialWheels,
+    FilterResult,
+    InflexibleBounds,
+    Integrator,
+    Lemniscate,
+    Line,
+    MecanumWheels,
+    Method,
+    Obstacle,
+    PerformanceParams,
+    ResetReport,
+    SampledTrajectory,
+    SimulationResult,
+    Sinusoid,
+    SurgeLaw,
+    TauCombination,
+    TrackingErrors,
+    Trajectory,
+    Transformed,
+    WheelCommand,
+    auxiliary_gains,
+    cbf_h_dot,
+    cbf_row,
+    e1_dot,
+    eta_rate,
+    eta_step_exact,
+    filter_angular_speed,
+    guidance_feedback,
+    inflexible_bounds,
+    initial_sign,
+    integrate_exact,
+    integrate_rk4,
+    performance_rho,
+    phi_d_dot,
+    proximity_tau,
+    reference_radial_speed,
+    simulate,
+    status,
+    tracking_errors,
+    transform_error,
+    unicycle_derivative,
+    wrap_angle,
+)
+
+__version__: str = _core.__version__
+
+
+class Status(enum.IntFlag):
+    """Status bits of Command.status / SimulationResult.status (safetrack.status) as an IntFlag.
+
+    zero_command and guarantee_lost are the multi-bit groups of status.hpp.
+    """
+
+    ok = status.ok
+    invalid_input = status.invalid_input
+    not_reset = status.not_reset
+    too_many_obstacles = status.too_many_obstacles
+    e1_floor = status.e1_floor
+    e2_singular = status.e2_singular
+    bound_violation = status.bound_violation
+    filter_infeasible = status.filter_infeasible
+    u_saturated = status.u_saturated
+    w_saturated = status.w_saturated
+    filter_active = status.filter_active
+    numerical_failure = status.numerical_failure
+    zero_command = status.zero_command
+    guarantee_lost = status.guarantee_lost
+
+
+__all__ = [
+    "AuxiliaryGains",
+    "CbfRow",
+    "Circle",
+    "Command",
+    "Controller",
+    "ControllerParams",
+    "Diagnostics",
+    "DifferentialWheels",
+    "FilterResult",
+    "InflexibleBounds",
+    "Integrator",
+    "Lemniscate",
+    "Line",
+    "MecanumWheels",
+    "Method",
+    "Obstacle",
+    "PerformanceParams",
+    "ResetReport",
+    "SampledTrajectory",
+    "SimulationResult",
+    "Sinusoid",
+    "Status",
+    "SurgeLaw",
+    "TauCombination",
+    "TrackingErrors",
+    "Trajectory",
+    "Transformed",
+    "WheelCommand",
+    "__version__",
+    "auxiliary_gains",
+    "cbf_h_dot",
+    "cbf_row",
+    "e1_dot",
+    "eta_rate",
+    "eta_step_exact",
+    "filter_angular_speed",
+    "guidance_feedback",
+    "inflexible_bounds",
+    "initial_sign",
+    "integrate_exact",
+    "integrate_rk4",
+    "performance_rho",
+    "phi_d_dot",
+    "proximity_tau",
+    "reference_radial_speed",
+    "simulate",
+    "status",
+    "tracking_errors",
+    "transform_error",
+    "unicycle_derivative",
+    "wrap_angle",
+]

@@ -1,0 +1,262 @@
+"""Command-line interface: ``safetrack simulate`` runs a scenario and writes figures and metrics.
+
+Exit codes: 0 for a run that was carried out (also when the controller stopped early: that is a
+result), 2 for bad arguments or parameters rejected by the library (``error: <message>``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import _core
+from .metrics import json_float, run_metrics
+from .scenarios import METHOD_NAMES, SCENARIOS, Scenario, closest_approaches, get_scenario
+
+
+def _version() -> str:
+    v = getattr(_core, "__version__", None)
+    if v is None:
+        try:
+            from importlib.metadata import version
+
+            v = version("safetrack")
+        except Exception:  # noqa: BLE001 - metadata absent in a source tree
+            v = "unknown"
+    return str(v)
+
+
+def _positive_float(name: str) -> Any:
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}: not a number: {text!r}") from None
+        if not (math.isfinite(value) and value > 0.0):
+            raise argparse.ArgumentTypeError(f"{name} = {text} is out of range; allowed: (0, inf)")
+        return value
+
+    return parse
+
+
+def _positive_int(name: str) -> Any:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}: not an integer: {text!r}") from None
+        if value < 1:
+            raise argparse.ArgumentTypeError(f"{name} = {text} is out of range; allowed: [1, inf)")
+        return value
+
+    return parse
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="safetrack",
+        description="Safety-critical performance-guaranteed trajectory tracking (simulation).",
+    )
+    parser.add_argument("--version", action="version", version=f"safetrack {_version()}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    sim = sub.add_parser("simulate", help="run a scenario and write figures, metrics and CSV")
+    sim.add_argument("--scenario", default="paper", choices=sorted(SCENARIOS),
+                     help="scenario name (default: paper)")
+    sim.add_argument("--method", default="proposed", choices=METHOD_NAMES,
+                     help="controller variant (default: proposed)")
+    sim.add_argument("--out", type=Path, default=None,
+                     help="output directory (default: out/<scenario>)")
+    sim.add_argument("--dt", type=_positive_float("--dt"), default=None,
+                     help="control period [s] (default: the scenario's, 1e-3 for paper)")
+    sim.add_argument("--t-final", dest="t_final", type=_positive_float("--t-final"),
+                     default=None, help="end time [s] (default: the scenario's, 300 for paper)")
+    sim.add_argument("--csv-every", dest="csv_every", type=_positive_int("--csv-every"),
+                     default=100, help="write every N-th step to the CSV (default: 100)")
+    sim.add_argument("--no-plots", dest="plots", action="store_false",
+                     help="skip the PNG figures")
+    return parser
+
+
+# --------------------------------------------------------------------------- serialisation ---
+
+
+def to_json_value(value: Any) -> Any:
+    """Plain JSON for a parameter value: enums by name, structs as dicts, inf as "inf"."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        f = float(value)
+        if math.isnan(f):
+            return None
+        if math.isinf(f):
+            return "inf" if f > 0 else "-inf"
+        return f
+    if isinstance(value, str):
+        return value
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [to_json_value(v) for v in value]
+    name = getattr(value, "name", None)
+    if isinstance(name, str) and hasattr(type(value), "__members__"):
+        return name  # pybind11 or Python enum
+    fields = _public_fields(value)
+    if fields:
+        return {k: to_json_value(getattr(value, k)) for k in fields}
+    return str(value)
+
+
+def _public_fields(obj: Any) -> list[str]:
+    names = []
+    for k in dir(obj):
+        if k.startswith("_"):
+            continue
+        try:
+            v = getattr(obj, k)
+        except Exception:  # noqa: BLE001, S112 - a property that cannot be read is skipped
+            continue
+        if not callable(v):
+            names.append(k)
+    return names
+
+
+def params_to_json(params: Any) -> dict[str, Any]:
+    """Every ControllerParams field as plain JSON."""
+    return {k: to_json_value(getattr(params, k)) for k in _public_fields(params)}
+
+
+#: Scalar columns of the CSV, in order; h_<k> per obstacle follow.
+CSV_COLUMNS: tuple[str, ...] = (
+    "t", "x", "y", "phi", "u", "w", "e1", "e2",
+    "e1_upper", "e1_lower", "e2_upper", "e2_lower",
+    "e1_upper_inflexible", "e1_lower_inflexible", "e2_upper_inflexible", "e2_lower_inflexible",
+    "eta_1r", "eta_1l", "eta_2r", "eta_2l",
+)  # fmt: skip
+
+
+def write_timeseries_csv(result: Any, path: Path, every: int) -> int:
+    """Every ``every``-th recorded row (and the last one) as CSV; returns the row count."""
+    n = len(result.t)
+    rows = np.arange(0, n, every)
+    if n and rows[-1] != n - 1:
+        rows = np.append(rows, n - 1)
+    cols = [np.asarray(getattr(result, c), dtype=float)[rows] for c in CSV_COLUMNS]
+    n_obs = int(result.n_obstacles)
+    h = np.asarray(result.h, dtype=float).reshape(n, n_obs) if n_obs else np.empty((n, 0))
+    cols += [h[rows, k] for k in range(n_obs)]
+    header = ",".join(list(CSV_COLUMNS) + [f"h_{k + 1}" for k in range(n_obs)])
+    table = np.column_stack(cols) if cols else np.empty((0, 0))
+    np.savetxt(path, table, delimiter=",", header=header, comments="", fmt="%.10g")
+    return int(rows.size)
+
+
+# --------------------------------------------------------------------------------- output ---
+
+
+def _fmt(v: float | None, spec: str = ".3f", unit: str = "") -> str:
+    return "n/a" if v is None else f"{v:{spec}}{unit}"
+
+
+def print_summary(metrics: dict[str, Any], scenario: Scenario, wall: float) -> None:
+    print(f"method          : {scenario.params.method.name}")
+    if metrics["completed"]:
+        print(f"outcome         : completed to t = {metrics['t_end']:.3f} s")
+    else:
+        f = metrics["failure"]
+        print(f"outcome         : stopped at t = {_fmt(f['time'])} s ({f['kind']})")
+    print(f"steps           : {metrics['steps']} (dt = {scenario.dt:g} s)")
+    fa = metrics["first_filter_active_time"]
+    print(f"CBF filter      : first active at {_fmt(fa, unit=' s')}, "
+          f"{metrics['infeasible_steps']} infeasible steps")
+    for k, (c, h) in enumerate(zip(metrics["min_clearance"], metrics["min_h"])):
+        print(f"obstacle {k + 1}      : min clearance {_fmt(c, unit=' m')} "
+              f"(d - R_o - rho_o), min h {_fmt(h, '.3f')}")
+    print(f"worst margin    : e1 {_fmt(metrics['worst_margin_e1'], '.4f')}, "
+          f"e2 {_fmt(metrics['worst_margin_e2'], '.4f')} (1 - |q|; <= 0 is a bound violation)")
+    print(f"final errors    : e1 {_fmt(metrics['final_e1'], unit=' m')}, "
+          f"e2 {_fmt(metrics['final_e2'], '.4f', ' rad')}")
+    print(f"max |u|, |w|    : {_fmt(metrics['max_abs_u'])} m/s, {_fmt(metrics['max_abs_w'])} "
+          f"rad/s (after 5 s: {_fmt(metrics['max_abs_u_after_5s'])}, "
+          f"{_fmt(metrics['max_abs_w_after_5s'])})")
+    print(f"min eta         : {_fmt(metrics['min_eta'], '.3g')}; non-finite: "
+          f"{metrics['nonfinite']}")
+    print(f"wall-clock      : {wall:.3f} s simulation")
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    scenario = get_scenario(args.scenario, args.method)
+    if args.dt is not None:
+        scenario.dt = args.dt
+    if args.t_final is not None:
+        scenario.t_final = args.t_final
+    if not scenario.t_final > scenario.t0:
+        raise ValueError(f"t_final = {scenario.t_final:g} must be > t0 = {scenario.t0:g}")
+    out: Path = args.out if args.out is not None else Path("out") / scenario.name
+
+    print(f"scenario {scenario.name!r}: {scenario.description}")
+    print(f"closest approach of the reference to each obstacle centre over "
+          f"[{scenario.t0:g}, {scenario.t_final:g}] s:")
+    for k, ((d, t_at), safe) in enumerate(zip(closest_approaches(scenario),
+                                              scenario.safe_radii())):
+        print(f"  obstacle {k + 1}: {d:.3f} m at t = {t_at:.2f} s (safe radius {safe:g} m)")
+
+    start = time.perf_counter()
+    result = _core.simulate(
+        scenario.params, scenario.reference, scenario.obstacles, scenario.initial_pose,
+        t_final=scenario.t_final, dt=scenario.dt, t0=scenario.t0,
+    )
+    wall = time.perf_counter() - start
+    out.mkdir(parents=True, exist_ok=True)
+    metrics = run_metrics(result, scenario)
+    print_summary(metrics, scenario, wall)
+
+    written: list[Path] = []
+    if args.plots:
+        from .plotting import plot_all  # matplotlib is imported only when plotting
+
+        written += plot_all(result, scenario, out)
+    run = {
+        "method": scenario.params.method.name,
+        "dt": json_float(scenario.dt),
+        "t_final": json_float(scenario.t_final),
+        "wall_clock_s": json_float(wall),
+        "params": params_to_json(scenario.params),
+        **metrics,
+    }
+    doc = {"scenario": scenario.name, "runs": [run]}
+    metrics_path = out / "metrics.json"
+    metrics_path.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
+    csv_path = out / f"timeseries-{run['method']}.csv"
+    write_timeseries_csv(result, csv_path, args.csv_every)
+    written += [metrics_path, csv_path]
+    print("wrote           : " + ", ".join(str(p) for p in written))
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``safetrack`` console script; returns the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(None if argv is None else list(argv))
+    except SystemExit as exc:  # argparse: --help/--version (0) or a usage error (2)
+        code = exc.code
+        return code if isinstance(code, int) else (0 if code is None else 2)
+    commands = {"simulate": cmd_simulate}
+    try:
+        return commands[args.command](args)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -190,6 +190,14 @@ test_consumer() {
     -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH="$PREFIX"
   cmake --build "$CONSUMER_BUILD"
   "$CONSUMER_BUILD/consumer"
+  log "Running the README's minimal C++ example (examples/minimal.cpp)"
+  local out
+  out="$("$CONSUMER_BUILD/minimal")"
+  printf '%s\n' "$out"
+  # The example must run clean: no status line, a positive min h.
+  if printf '%s\n' "$out" | grep -q '^t='; then die "examples/minimal.cpp reported a lost guarantee"; fi
+  printf '%s\n' "$out" | grep -Eq 'min h over the run = [0-9]+\.[0-9]*[1-9]' \
+    || die "examples/minimal.cpp: min h over the run is not positive"
 }
 
 test_python() {

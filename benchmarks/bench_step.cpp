@@ -80,19 +80,8 @@ struct Loop {
   }
 };
 
-void BM_Step(benchmark::State& state) {
-  Loop loop(static_cast<std::size_t>(state.range(0)));
-  for (auto _ : state) {
-    const Command c = loop.step();
-    benchmark::DoNotOptimize(c);
-    state.PauseTiming();
-    loop.plant(c);
-    loop.move();
-    state.ResumeTiming();
-  }
-}
-
-// Same without PauseTiming (whose own cost is larger than a step): step + plant + reference.
+// Step + plant + obstacle motion per iteration (PauseTiming costs more than a step; the
+// percentile harness below times the step alone).
 void BM_StepWithPlant(benchmark::State& state) {
   Loop loop(static_cast<std::size_t>(state.range(0)));
   for (auto _ : state) {

@@ -6,26 +6,33 @@
 
 int main() {
   using namespace safetrack;
-  ControllerParams params;          // the paper's section A values
-  params.perf_1.delta_l = 0.2;      // keep the e1 funnel off zero (see README, "Findings")
+  ControllerParams params;          // the paper's section A values, then the robust preset:
+  params.perf_1.delta_l = 0.2;      // e1 funnel centred off zero (README, "Findings")
+  params.tau_scale = {2.0, 0.0, 1.0, 1.0};  // obstacles widen e1's upper bound and both e2 sides
+  params.iota = 10.0;               // widen from 10 R_o, before the CBF engages
+  params.tau_max = 2.0;             // bounded tau (Lemma 1)
   params.u_max = 3.0;               // [m/s]
   params.w_max = 2.0;               // [rad/s]
   Controller controller(params);    // throws std::invalid_argument on a bad parameter
 
   const Sinusoid reference;         // p_d(t) = (0.5 t, -10 sin(0.05 t))
-  std::vector<Obstacle> obstacles = {{Vec2(40, 5), Vec2::Zero(), 1.5, 2.5, 1.0},
-                                     {Vec2(70, -10), Vec2::Zero(), 1.5, 2.5, 1.0}};
+  std::vector<Obstacle> obstacles = {{Vec2(40, 5), Vec2::Zero(), 1.5, 2.5, 1.0},     // centre,
+                                     {Vec2(70, -10), Vec2::Zero(), 1.5, 2.5, 1.0}};  // velocity,
+  // radius R_o, margin rho_o, beta_o
   Pose pose{-10.0, -8.0, kPi / 2};
   const double dt = 1e-3;
   controller.reset(0.0, pose, reference.sample(0.0), obstacles);
-  for (int k = 0; k < 100000; ++k) {             // 100 s
+  double min_h = 1e300;
+  for (int k = 0; k < 200000; ++k) {             // 200 s
     const double t = k * dt;
     const Command cmd = controller.step(t, pose, reference.sample(t), obstacles, dt);
-    if (cmd.status & status::guarantee_lost) std::printf("t=%.3f %s\n", t, status::to_string(cmd.status).c_str());
+    if (cmd.status & status::guarantee_lost)
+      std::printf("t=%.3f %s\n", t, status::to_string(cmd.status).c_str());
+    for (double h : controller.diagnostics().h) min_h = std::min(min_h, h);
     pose = integrate_rk4(pose, cmd.u, cmd.w, dt);  // your robot here
   }
   const Diagnostics& d = controller.diagnostics();
-  std::printf("e1 = %.3f m, e2 = %.4f rad, min h = %.2f m^2\n", d.err[0].e, d.err[1].e,
-              std::min(d.h[0], d.h[1]));
+  std::printf("e1 = %.3f m, e2 = %.4f rad, min h over the run = %.4f m^2\n", d.err[0].e,
+              d.err[1].e, min_h);
   return 0;
 }

@@ -6,8 +6,9 @@ import numpy as np
 
 import safetrack as st
 
-params = st.ControllerParams(u_max=3.0, w_max=2.0)  # the paper's section A values + limits
-params.perf_1 = st.PerformanceParams(rho_0=13.0, rho_inf=0.5, mu=0.2, delta_r=0.6, delta_l=0.2)
+params = st.ControllerParams(  # the paper's section A values, then the robust preset:
+    perf_1=st.PerformanceParams(rho_0=13.0, rho_inf=0.5, mu=0.2, delta_r=0.6, delta_l=0.2),
+    tau_scale=[2.0, 0.0, 1.0, 1.0], iota=10.0, tau_max=2.0, u_max=3.0, w_max=2.0)
 controller = st.Controller(params)  # ValueError names a bad parameter, its value and range
 
 reference = st.Sinusoid()  # p_d(t) = (0.5 t, -10 sin(0.05 t))
@@ -16,11 +17,13 @@ obstacles = [st.Obstacle([40.0, 5.0], radius=1.5, margin=2.5),
 pose = np.array([-10.0, -8.0, np.pi / 2])
 dt = 1e-3
 controller.reset(0.0, pose, *reference.sample(0.0), obstacles)
-for k in range(100_000):  # 100 s
+min_h = np.inf
+for k in range(200_000):  # 200 s
     t = k * dt
     cmd = controller.step(t, pose, *reference.sample(t), obstacles, dt)
     if cmd.status & st.status.guarantee_lost:
         print(f"t={t:.3f} {st.status.to_string(cmd.status)}")
+    min_h = min(min_h, controller.diagnostics.h.min())
     pose = st.integrate_rk4(pose, cmd.u, cmd.w, dt)  # your robot here
 d = controller.diagnostics
-print(f"e1 = {d.e[0]:.3f} m, e2 = {d.e[1]:.4f} rad, min h = {d.h.min():.2f} m^2")
+print(f"e1 = {d.e[0]:.3f} m, e2 = {d.e[1]:.4f} rad, min h over the run = {min_h:.4f} m^2")

@@ -53,7 +53,8 @@ struct ErrorSignals {
   Transformed transform;                //!< zeta, q, Lambdas (6)
 };
 
-//! Everything computed by the last step (per-obstacle arrays hold n_obstacles valid entries).
+//! Everything computed by the last step. The per-obstacle vectors have n_obstacles elements
+//! (resized within the capacity reserved at construction: no allocation).
 struct Diagnostics {
   double t = 0.0;
   ErrorSignals err[2];   //!< [0] distance error e1, [1] heading error e2
@@ -72,9 +73,19 @@ struct Diagnostics {
   std::vector<double> h, a, b, distance, tau_o, violation;  //!< per obstacle
   std::vector<std::uint8_t> active, infeasible;              //!< per obstacle
 
-  explicit Diagnostics(std::size_t capacity = 0)
-      : h(capacity), a(capacity), b(capacity), distance(capacity), tau_o(capacity),
-        violation(capacity), active(capacity), infeasible(capacity) {}
+  explicit Diagnostics(std::size_t capacity = 0) {
+    for (auto* v : {&h, &a, &b, &distance, &tau_o, &violation}) v->reserve(capacity);
+    active.reserve(capacity);
+    infeasible.reserve(capacity);
+  }
+
+  //! Set the number of obstacles of this step; n <= capacity, so this never allocates.
+  void resize(std::size_t n) noexcept {
+    for (auto* v : {&h, &a, &b, &distance, &tau_o, &violation}) v->resize(n);
+    active.resize(n);
+    infeasible.resize(n);
+    n_obstacles = n;
+  }
 };
 
 //! What reset() found at t0.
@@ -156,7 +167,7 @@ class Controller {
                double dt) noexcept {
     if (!(dt > 0.0) || !std::isfinite(dt)) {
       diag_.t = t;
-      diag_.n_obstacles = 0;
+      diag_.resize(0);
       return fail(status::invalid_input);
     }
     const Command c = evaluate(t, pose, ref, obstacles);
@@ -170,7 +181,7 @@ class Controller {
                    Span<Obstacle> obstacles) noexcept {
     Diagnostics& d = diag_;
     d.t = t;
-    d.n_obstacles = 0;
+    d.resize(0);
     d.status = status::ok;
     if (!reset_) return fail(status::not_reset);
     if (obstacles.size > params_.max_obstacles) return fail(status::too_many_obstacles);
@@ -193,6 +204,7 @@ class Controller {
     }
     d.phi_d = te.phi_d;
 
+    d.resize(obstacles.size);
     // Obstacle proximity input tau (7).
     double tau = 0.0;
     for (std::size_t k = 0; k < obstacles.size; ++k) {
@@ -276,7 +288,6 @@ class Controller {
       d.a[k] = r.a;
       d.b[k] = r.b;
     }
-    d.n_obstacles = n;
     if (!std::isfinite(d.w_star) || !std::isfinite(d.u)) return fail(st | status::numerical_failure);
     if (P.method == Method::no_filter) {
       d.filter = FilterResult{};

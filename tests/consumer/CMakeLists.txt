@@ -7,3 +7,7 @@ find_package(safetrack CONFIG REQUIRED)
 
 add_executable(consumer main.cpp)
 target_link_libraries(consumer PRIVATE safetrack::safetrack)
+
+# The README's minimal C++ example, built against the installed package too.
+add_executable(minimal "${CMAKE_CURRENT_LIST_DIR}/../../examples/minimal.cpp")
+target_link_libraries(minimal PRIVATE safetrack::safetrack)

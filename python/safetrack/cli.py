@@ -83,6 +83,33 @@ def build_parser() -> argparse.ArgumentParser:
                      default=100, help="write every N-th step to the CSV (default: 100)")
     sim.add_argument("--no-plots", dest="plots", action="store_false",
                      help="skip the PNG figures")
+
+    rep = sub.add_parser(
+        "reproduce",
+        help="run the paper's comparison (3 methods x presets x time models) and write "
+             "figures, metrics.json, CSVs, sensitivity.json and REPORT.md",
+    )
+    rep.add_argument("--scenario", default="paper", metavar="NAME|FILE",
+                     help="scenario name or TOML file (default: paper)")
+    rep.add_argument("--out", type=Path, default=None,
+                     help="output directory (default: out/<scenario>)")
+    rep.add_argument("--dt", type=_positive_float("--dt"), default=None,
+                     help="ZOH control period [s] (default: the scenario's, 1e-3 for paper)")
+    rep.add_argument("--time-model", dest="time_model", default="both",
+                     choices=("zoh", "continuous", "both"),
+                     help="zoh (sampled controller), continuous (stiff ODE solver) or both "
+                          "(default: both)")
+    rep.add_argument("--preset", default="all", metavar="paper|robust|all",
+                     help="controller preset of the scenario, or all (default: all)")
+    rep.add_argument("--sensitivity", action=argparse.BooleanOptionalAction, default=None,
+                     help="run the sensitivity table and ablations of the robust preset "
+                          "(default: when the robust preset is run)")
+    rep.add_argument("--t-final", dest="t_final", type=_positive_float("--t-final"),
+                     default=None, help="end time [s] (default: the scenario's, 300 for paper)")
+    rep.add_argument("--no-plots", dest="plots", action="store_false",
+                     help="skip the PNG figures")
+    rep.add_argument("--no-progress", dest="progress", action="store_false",
+                     help="no progress bar on stderr")
     return parser
 
 
@@ -242,6 +269,52 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from .reproduce import ReproduceConfig, reproduce
+
+    time_models = ("zoh", "continuous") if args.time_model == "both" else (args.time_model,)
+    presets = None if args.preset == "all" else (args.preset,)
+    command = "safetrack reproduce " + " ".join(
+        a for a in (
+            f"--scenario {args.scenario}",
+            f"--out {args.out}" if args.out is not None else "",
+            f"--dt {args.dt:g}" if args.dt is not None else "",
+            f"--time-model {args.time_model}",
+            f"--preset {args.preset}",
+            {None: "", True: "--sensitivity", False: "--no-sensitivity"}[args.sensitivity],
+            f"--t-final {args.t_final:g}" if args.t_final is not None else "",
+        ) if a
+    )
+    cfg = ReproduceConfig(
+        scenario=args.scenario, out=args.out, dt=args.dt, time_models=time_models,
+        presets=presets, sensitivity=args.sensitivity, t_final=args.t_final, plots=args.plots,
+        progress=args.progress, command=command,
+    )
+    rep = reproduce(cfg)
+    print(f"{'preset':<8} {'model':<11} {'method':<10} {'outcome':<44} {'min clearance [m]':<26}"
+          " objectives")
+    from .reproduce import objectives
+
+    for r in rep.runs:
+        if r["completed"]:
+            oc = "completed"
+        else:
+            oc = f"stopped at {r['failure']['time']:.2f} s ({r['failure']['kind']})"
+        model = "zoh" if r["time_model"] == "zoh" else "continuous"
+        clear = " ".join(_fmt(c, "+.3f") for c in r["min_clearance"])
+        obj = objectives(r)
+        failed = [k for k, v in obj.items() if k != "all" and not v]
+        print(f"{r['preset']:<8} {model:<11} {r['method']:<10} {oc:<44} {clear:<26} "
+              f"{'all met' if not failed else 'fail: ' + ','.join(failed)}")
+    if rep.sensitivity is not None:
+        n_ok = sum(1 for row in rep.sensitivity if row["objectives"]["all"])
+        print(f"sensitivity     : {n_ok}/{len(rep.sensitivity)} rows meet every objective")
+    print(f"wall-clock      : {rep.wall_time:.1f} s")
+    print(f"wrote           : {len(rep.files)} files into {rep.out} (REPORT.md, metrics.json, "
+          "...)")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``safetrack`` console script; returns the exit code."""
     parser = build_parser()
@@ -250,7 +323,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # argparse: --help/--version (0) or a usage error (2)
         code = exc.code
         return code if isinstance(code, int) else (0 if code is None else 2)
-    commands = {"simulate": cmd_simulate}
+    commands = {"simulate": cmd_simulate, "reproduce": cmd_reproduce}
     try:
         return commands[args.command](args)
     except ValueError as exc:

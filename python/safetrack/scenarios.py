@@ -1,35 +1,78 @@
-"""Simulation scenarios: the paper's section A example and helpers to inspect them.
+"""Simulation scenarios, loaded from TOML files, and helpers to inspect them.
 
 A :class:`Scenario` bundles everything :func:`safetrack.simulate` needs (parameters, reference,
-obstacles, initial pose, time span and step). :func:`paper_scenario` is section A of the paper
-with every number set explicitly (they equal the C++ defaults of ``ControllerParams``).
+obstacles, initial pose, time span and step) plus the named controller presets of its file and
+the robot's wheels. The shipped scenarios live in ``safetrack/data/<name>.toml``:
+
+- ``paper``: section A of the paper with every number explicit (``paper.toml`` documents the
+  schema in its header comment);
+- ``experiment``: the paper's lab test at lab scale (a mecanum robot, one static obstacle).
+
+:func:`load_scenario` reads a shipped name or any ``.toml`` path and validates it: every problem
+raises :class:`ScenarioError` naming the file and the full key path.
 """
 
 from __future__ import annotations
 
+import difflib
+import functools
 import math
+import os
+import sys
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Callable, Union
+from importlib import resources
+from pathlib import Path
+from typing import Any, Callable, NoReturn, Union
 
 import numpy as np
 
 from ._core import (
     Circle,
+    Controller,
     ControllerParams,
+    DifferentialWheels,
     Lemniscate,
     Line,
+    MecanumWheels,
     Method,
     Obstacle,
     PerformanceParams,
     SampledTrajectory,
     Sinusoid,
+    SurgeLaw,
+    TauCombination,
 )
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on Python 3.9/3.10 only
+    import tomli as tomllib
 
 #: Any reference trajectory accepted by ``simulate``.
 Reference = Union[Sinusoid, Line, Circle, Lemniscate, SampledTrajectory]
 
+#: Wheel kinematics a scenario's robot may declare.
+Wheels = Union[MecanumWheels, DifferentialWheels]
+
 #: The controller variants of the paper's comparison, by name.
 METHOD_NAMES: tuple[str, ...] = ("proposed", "inflexible", "no_filter")
+
+#: The preset that is the file's [controller] table itself.
+BASE_PRESET = "paper"
+
+#: Top-level tables reserved for other consumers (the LCM bridge): passed through unvalidated
+#: in :attr:`Scenario.extra`.
+RESERVED_TABLES: tuple[str, ...] = ("lcm", "bridge")
+
+_DATA = "data"
+
+
+class ScenarioError(ValueError):
+    """A scenario file (or name) is invalid; the message names the file and the key path."""
+
+
+# ------------------------------------------------------------------------------ Scenario ---
 
 
 @dataclass
@@ -37,7 +80,11 @@ class Scenario:
     """One closed-loop simulation set-up.
 
     Obstacle ``position`` is the centre at t = 0; a moving obstacle's centre at time t is
-    ``position + velocity * t`` (the convention of ``simulate``).
+    ``position + velocity * t`` (the convention of ``simulate``). ``params`` is the ``paper``
+    preset (the file's [controller] table); ``presets`` holds every preset of the file by name,
+    ``"paper"`` included. ``source`` is the TOML file the scenario came from (None when built in
+    code). ``obstacle_names`` and ``robot_name`` are the optional names of the file (rigid-body
+    names for a motion-capture bridge); ``extra`` holds reserved tables such as ``[lcm]``.
     """
 
     name: str
@@ -49,6 +96,12 @@ class Scenario:
     t_final: float = 300.0
     dt: float = 1e-3
     description: str = ""
+    presets: dict[str, ControllerParams] = field(default_factory=dict)
+    wheels: MecanumWheels | DifferentialWheels | None = None
+    source: Path | None = None
+    robot_name: str | None = None
+    obstacle_names: list[str | None] = field(default_factory=list)
+    extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         pose = np.asarray(self.initial_pose, dtype=float)
@@ -58,10 +111,33 @@ class Scenario:
             )
         self.initial_pose = pose
         self.obstacles = list(self.obstacles)
+        self.presets = dict(self.presets)
+        self.presets.setdefault(BASE_PRESET, self.params)
+        names = list(self.obstacle_names)
+        self.obstacle_names = names + [None] * (len(self.obstacles) - len(names))
 
     def safe_radii(self) -> list[float]:
         """R_o + rho_o of each obstacle [m]."""
         return [float(o.radius + o.margin) for o in self.obstacles]
+
+    def preset_names(self) -> list[str]:
+        """Names of the presets, ``"paper"`` first."""
+        return [BASE_PRESET] + sorted(n for n in self.presets if n != BASE_PRESET)
+
+    def preset(
+        self, name: str = BASE_PRESET, method: str | Method = "proposed"
+    ) -> ControllerParams:
+        """A copy of preset ``name`` with ``method`` set (ScenarioError for an unknown name)."""
+        try:
+            params = self.presets[name]
+        except (KeyError, TypeError):
+            raise ScenarioError(
+                f"scenario {self.name!r}: preset {name!r} is unknown; available: "
+                f"{', '.join(self.preset_names())}{_did_you_mean(name, self.presets)}"
+            ) from None
+        out = params.copy()
+        out.method = method_from_name(method)
+        return out
 
 
 def method_from_name(method: str | Method) -> Method:
@@ -75,63 +151,462 @@ def method_from_name(method: str | Method) -> Method:
     return getattr(Method, method)
 
 
+# ----------------------------------------------------------------------- shipped files ---
+
+
+def _data_dir() -> Any:
+    return resources.files(__package__ or "safetrack").joinpath(_DATA)
+
+
+def list_scenarios() -> list[str]:
+    """Names of the shipped scenarios (the ``data/*.toml`` files of the package), sorted."""
+    return sorted(
+        entry.name[: -len(".toml")]
+        for entry in _data_dir().iterdir()
+        if entry.name.endswith(".toml") and entry.is_file()
+    )
+
+
+def _looks_like_path(name: str) -> bool:
+    return name.endswith(".toml") or "/" in name or os.sep in name or (
+        os.altsep is not None and os.altsep in name
+    )
+
+
+def load_scenario(name_or_path: str | os.PathLike[str]) -> Scenario:
+    """The scenario of a shipped name (see :func:`list_scenarios`) or of a ``.toml`` file path.
+
+    Raises :class:`ScenarioError` (a ValueError) for an unknown name, an unreadable file,
+    invalid TOML, or any schema violation, with the file and the key path in the message.
+    """
+    if isinstance(name_or_path, os.PathLike) or (
+        isinstance(name_or_path, str) and _looks_like_path(name_or_path)
+    ):
+        path = Path(os.fspath(name_or_path))
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise ScenarioError(f"{path}: cannot read scenario file: {exc.strerror}") from None
+        return _parse_text(text, path)
+    if not isinstance(name_or_path, str):
+        raise ScenarioError(
+            f"scenario must be a name or a path, got {type(name_or_path).__name__}"
+        )
+    shipped = list_scenarios()
+    if name_or_path not in shipped:
+        raise ScenarioError(
+            f"scenario = {name_or_path!r} is unknown; shipped: {', '.join(shipped)}"
+            f"{_did_you_mean(name_or_path, shipped)} (or give the path of a .toml file)"
+        )
+    entry = _data_dir().joinpath(f"{name_or_path}.toml")
+    return _parse_text(entry.read_text(encoding="utf-8"), Path(str(entry)))
+
+
+def get_scenario(
+    name: str | os.PathLike[str],
+    method: str | Method = "proposed",
+    preset: str = BASE_PRESET,
+) -> Scenario:
+    """The scenario ``name`` (shipped name or path) with ``params`` = ``preset`` for ``method``.
+
+    ScenarioError (a ValueError) for an unknown scenario or preset; ValueError for an unknown
+    method.
+    """
+    m = method_from_name(method)
+    sc = load_scenario(name)
+    sc.params = sc.preset(preset, m)
+    return sc
+
+
+def paper_scenario(method: str | Method = "proposed") -> Scenario:
+    """Section A of the paper (``data/paper.toml``): p_d = (0.5 t, -10 sin(0.05 t)),
+    start (-10, -8, pi/2), 300 s, three obstacles; ``params`` is the paper preset."""
+    return get_scenario("paper", method)
+
+
 def paper_params(method: str | Method = "proposed") -> ControllerParams:
     """Section A parameters of the paper (iota = 4 and mu_2 = 0.2 fixed by the reproduction)."""
-    return ControllerParams(
-        perf_1=PerformanceParams(rho_0=13.0, rho_inf=0.5, mu=0.2, delta_r=0.6, delta_l=0.6),
-        perf_2=PerformanceParams(rho_0=1.0, rho_inf=0.1, mu=0.2, delta_r=0.6, delta_l=0.6),
-        kappa_1=0.5,
-        kappa_2=1.0,
-        l_1=0.2,
-        l_2=2.0,
-        alpha=0.5,
-        iota=4.0,
-        method=method_from_name(method),
-    )
+    return load_scenario("paper").preset(BASE_PRESET, method)
 
 
 def paper_obstacles() -> list[Obstacle]:
     """p1 = (40, 5), p2 = (70, -10) static; p3(t) = (170 - 0.2 t, 0); R_o = 1.5, rho_o = 2.5."""
-    common = {"radius": 1.5, "margin": 2.5, "beta": 1.0}
-    return [
-        Obstacle(position=(40.0, 5.0), velocity=(0.0, 0.0), **common),
-        Obstacle(position=(70.0, -10.0), velocity=(0.0, 0.0), **common),
-        Obstacle(position=(170.0, 0.0), velocity=(-0.2, 0.0), **common),
-    ]
+    return load_scenario("paper").obstacles
 
 
-def paper_scenario(method: str | Method = "proposed") -> Scenario:
-    """Section A of the paper: p_d = (0.5 t, -10 sin(0.05 t)), start (-10, -8, pi/2), 300 s."""
-    m = method_from_name(method)
+#: Scenario factories by shipped name (each takes the method, and optionally the preset).
+SCENARIOS: dict[str, Callable[..., Scenario]] = {
+    name: functools.partial(get_scenario, name) for name in list_scenarios()
+}
+
+
+# ------------------------------------------------------------------------------ parsing ---
+
+
+def _did_you_mean(key: str, allowed: Any) -> str:
+    if not isinstance(key, str):
+        return ""
+    close = difflib.get_close_matches(key, [str(a) for a in allowed], n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def _type_name(value: Any) -> str:
+    if isinstance(value, bool):
+        return "bool"
+    if isinstance(value, dict):
+        return "table"
+    if isinstance(value, list):
+        return "array"
+    return type(value).__name__
+
+
+def _show(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+class _Reader:
+    """Typed access to the parsed TOML with errors that name the file and the key path."""
+
+    def __init__(self, source: Path) -> None:
+        self.source = source
+
+    def fail(self, path: str, message: str) -> NoReturn:
+        where = f"{path}: " if path else ""
+        raise ScenarioError(f"{self.source}: {where}{message}")
+
+    def table(self, value: Any, path: str) -> dict[str, Any]:
+        if not isinstance(value, dict):
+            self.fail(path, f"expected a table, got {_type_name(value)} {_show(value)}")
+        return value
+
+    def keys(
+        self,
+        table: Mapping[str, Any],
+        path: str,
+        allowed: Sequence[str],
+        required: Sequence[str] = (),
+        context: str = "",
+    ) -> None:
+        prefix = f"{path}." if path else ""
+        for key in table:
+            if key not in allowed:
+                self.fail(
+                    f"{prefix}{key}",
+                    f"unknown key{context}{_did_you_mean(key, allowed)}; allowed: "
+                    f"{', '.join(allowed)}",
+                )
+        for key in required:
+            if key not in table:
+                self.fail(f"{prefix}{key}", "missing required key")
+
+    def number(self, value: Any, path: str, *, allow_inf: bool = False) -> float:
+        if isinstance(value, str) and allow_inf and value.strip().lower() in ("inf", "+inf"):
+            return math.inf
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            hint = ' or "inf"' if allow_inf else ""
+            self.fail(path, f"expected a number{hint}, got {_type_name(value)} {_show(value)}")
+        f = float(value)
+        if math.isnan(f):
+            self.fail(path, "expected a number, got nan")
+        if math.isinf(f) and not (allow_inf and f > 0):
+            self.fail(path, f"expected a finite number, got {f}")
+        return f
+
+    def integer(self, value: Any, path: str) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            self.fail(path, f"expected an integer, got {_type_name(value)} {_show(value)}")
+        return int(value)
+
+    def string(self, value: Any, path: str) -> str:
+        if not isinstance(value, str):
+            self.fail(path, f"expected a string, got {_type_name(value)} {_show(value)}")
+        return value
+
+    def vector(self, value: Any, path: str, n: int | None) -> np.ndarray:
+        what = f"an array of {n} numbers" if n is not None else "an array of numbers"
+        if not isinstance(value, list):
+            self.fail(path, f"expected {what}, got {_type_name(value)} {_show(value)}")
+        if n is not None and len(value) != n:
+            self.fail(path, f"expected {what}, got an array of {len(value)}")
+        return np.array([self.number(v, f"{path}[{k}]") for k, v in enumerate(value)])
+
+    def points(self, value: Any, path: str) -> np.ndarray:
+        if not isinstance(value, list):
+            self.fail(path, f"expected an array of [x, y] pairs, got {_type_name(value)}")
+        rows = [self.vector(v, f"{path}[{k}]", 2) for k, v in enumerate(value)]
+        return np.array(rows).reshape(len(rows), 2)
+
+    def choice(self, value: Any, path: str, allowed: Sequence[str]) -> str:
+        text = self.string(value, path)
+        if text not in allowed:
+            self.fail(
+                path,
+                f"{text!r} is unknown{_did_you_mean(text, allowed)}; allowed: "
+                f"{', '.join(allowed)}",
+            )
+        return text
+
+
+# Schema of [controller] / [presets.<name>]: field -> kind.
+_PERF_FIELDS: tuple[str, ...] = ("rho_0", "rho_inf", "mu", "delta_r", "delta_l")
+_ENUMS: dict[str, Any] = {
+    "tau_combination": TauCombination,
+    "surge_law": SurgeLaw,
+    "method": Method,
+}
+#: Every ControllerParams field and how the file spells it.
+CONTROLLER_FIELDS: dict[str, str] = {
+    "perf_1": "perf",
+    "perf_2": "perf",
+    "kappa_1": "number",
+    "kappa_2": "number",
+    "l_1": "number",
+    "l_2": "number",
+    "iota": "number",
+    "tau_combination": "enum",
+    "tau_scale": "array4",
+    "tau_max": "number",
+    "alpha": "number",
+    "surge_law": "enum",
+    "method": "enum",
+    "u_max": "number_or_inf",
+    "w_max": "number_or_inf",
+    "e1_min": "number",
+    "cos_e2_min": "number",
+    "q_max": "number",
+    "max_obstacles": "int",
+}
+
+
+def _apply_controller(
+    rd: _Reader, table: dict[str, Any], path: str, base: ControllerParams
+) -> ControllerParams:
+    """``base`` with the fields of ``table`` changed (perf_1 / perf_2 fields merge)."""
+    rd.keys(table, path, list(CONTROLLER_FIELDS))
+    params = base.copy()
+    for key, value in table.items():
+        kp = f"{path}.{key}"
+        kind = CONTROLLER_FIELDS[key]
+        if kind == "perf":
+            perf = rd.table(value, kp)
+            rd.keys(perf, kp, _PERF_FIELDS)
+            old = getattr(params, key)
+            merged = {f: getattr(old, f) for f in _PERF_FIELDS}
+            merged.update({f: rd.number(v, f"{kp}.{f}") for f, v in perf.items()})
+            setattr(params, key, PerformanceParams(**merged))
+        elif kind == "enum":
+            enum = _ENUMS[key]
+            name = rd.choice(value, kp, list(enum.__members__))
+            setattr(params, key, getattr(enum, name))
+        elif kind == "array4":
+            params.tau_scale = rd.vector(value, kp, 4)
+        elif kind == "int":
+            params.max_obstacles = rd.integer(value, kp)
+        else:
+            setattr(params, key, rd.number(value, kp, allow_inf=(kind == "number_or_inf")))
+    return params
+
+
+_REFERENCE_FIELDS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    # type: (required fields, optional fields); names as in the Python classes.
+    "sinusoid": (("vx", "amplitude", "omega", "x0", "y0"), ()),
+    "line": (("start", "velocity"), ()),
+    "circle": (("center", "radius", "omega"), ("phase",)),
+    "lemniscate": (("center", "a", "omega"), ()),
+    "sampled": (("times", "positions"), ("velocities",)),
+}
+_VECTOR2_FIELDS = ("start", "velocity", "center")
+
+
+def _parse_reference(rd: _Reader, value: Any) -> Reference:
+    table = rd.table(value, "reference")
+    if "type" not in table:
+        rd.fail("reference.type", "missing required key")
+    kind = rd.choice(table["type"], "reference.type", list(_REFERENCE_FIELDS))
+    required, optional = _REFERENCE_FIELDS[kind]
+    fields = {k: v for k, v in table.items() if k != "type"}
+    rd.keys(fields, "reference", ["type", *required, *optional], required,
+            context=f" for type {kind!r}")
+    args: dict[str, Any] = {}
+    for key, v in fields.items():
+        kp = f"reference.{key}"
+        if key in _VECTOR2_FIELDS:
+            args[key] = rd.vector(v, kp, 2)
+        elif key == "times":
+            args[key] = rd.vector(v, kp, None)
+        elif key in ("positions", "velocities"):
+            args[key] = rd.points(v, kp)
+        else:
+            args[key] = rd.number(v, kp)
+    try:
+        if kind == "sinusoid":
+            return Sinusoid(**args)
+        if kind == "line":
+            return Line(**args)
+        if kind == "circle":
+            return Circle(**args)
+        if kind == "lemniscate":
+            return Lemniscate(**args)
+        return SampledTrajectory(args["times"], args["positions"], args.get("velocities"))
+    except ValueError as exc:
+        rd.fail("reference", str(exc))
+
+
+_WHEEL_FIELDS: dict[str, tuple[str, ...]] = {
+    "mecanum": ("lx", "ly", "radius", "max_wheel_speed"),
+    "differential": ("track_width", "radius", "max_wheel_speed"),
+}
+
+
+def _parse_wheels(rd: _Reader, value: Any) -> Wheels:
+    path = "robot.wheels"
+    table = rd.table(value, path)
+    if "type" not in table:
+        rd.fail(f"{path}.type", "missing required key")
+    kind = rd.choice(table["type"], f"{path}.type", list(_WHEEL_FIELDS))
+    names = _WHEEL_FIELDS[kind]
+    fields = {k: v for k, v in table.items() if k != "type"}
+    rd.keys(fields, path, ["type", *names], names, context=f" for type {kind!r}")
+    args = {
+        k: rd.number(v, f"{path}.{k}", allow_inf=(k == "max_wheel_speed"))
+        for k, v in fields.items()
+    }
+    wheels: Wheels = MecanumWheels(**args) if kind == "mecanum" else DifferentialWheels(**args)
+    try:
+        wheels.validate()
+    except ValueError as exc:
+        rd.fail(path, str(exc))
+    return wheels
+
+
+def _parse_obstacles(rd: _Reader, value: Any) -> tuple[list[Obstacle], list[str | None]]:
+    if not isinstance(value, list):
+        rd.fail("obstacles", f"expected an array of tables ([[obstacles]]), got "
+                             f"{_type_name(value)} {_show(value)}")
+    obstacles: list[Obstacle] = []
+    names: list[str | None] = []
+    allowed = ("name", "position", "velocity", "radius", "margin", "beta")
+    for k, item in enumerate(value):
+        path = f"obstacles[{k}]"
+        table = rd.table(item, path)
+        rd.keys(table, path, allowed, ("position", "radius", "margin", "beta"))
+        names.append(rd.string(table["name"], f"{path}.name") if "name" in table else None)
+        velocity = (
+            rd.vector(table["velocity"], f"{path}.velocity", 2)
+            if "velocity" in table
+            else np.zeros(2)
+        )
+        obstacle = Obstacle(
+            position=rd.vector(table["position"], f"{path}.position", 2),
+            velocity=velocity,
+            radius=rd.number(table["radius"], f"{path}.radius"),
+            margin=rd.number(table["margin"], f"{path}.margin"),
+            beta=rd.number(table["beta"], f"{path}.beta"),
+        )
+        try:
+            obstacle.validate()
+        except ValueError as exc:
+            rd.fail(path, str(exc))
+        obstacles.append(obstacle)
+    return obstacles, names
+
+
+def _check_preset(
+    rd: _Reader,
+    name: str,
+    section: str,
+    params: ControllerParams,
+    reference: Reference,
+    obstacles: Sequence[Obstacle],
+    pose: np.ndarray,
+    t0: float,
+) -> None:
+    """Run the library's validation and the start-up check of ``reset`` on one preset."""
+    try:
+        controller = Controller(params)
+    except ValueError as exc:
+        raise ScenarioError(f"{rd.source}: preset {name!r} ([{section}]): {exc}") from None
+    p_d, v_d = reference.sample(t0)
+    try:
+        controller.reset(t0, pose, p_d, v_d, [o.at(t0) for o in obstacles])
+    except ValueError as exc:
+        raise ScenarioError(
+            f"{rd.source}: preset {name!r} ([{section}]) cannot start from robot.initial_pose: "
+            f"{exc}"
+        ) from None
+
+
+_TOP_LEVEL: tuple[str, ...] = (
+    "scenario", "reference", "robot", "obstacles", "controller", "presets", *RESERVED_TABLES,
+)  # fmt: skip
+
+
+def _parse_text(text: str, source: Path) -> Scenario:
+    rd = _Reader(source)
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{source}: invalid TOML: {exc}") from None
+    rd.keys(doc, "", _TOP_LEVEL, ("scenario", "reference", "robot", "controller"))
+
+    sc = rd.table(doc["scenario"], "scenario")
+    rd.keys(sc, "scenario", ("name", "description", "t0", "t_final", "dt"),
+            ("name", "t_final", "dt"))
+    name = rd.string(sc["name"], "scenario.name")
+    description = rd.string(sc.get("description", ""), "scenario.description").strip()
+    t0 = rd.number(sc.get("t0", 0.0), "scenario.t0")
+    t_final = rd.number(sc["t_final"], "scenario.t_final")
+    dt = rd.number(sc["dt"], "scenario.dt")
+    if not dt > 0.0:
+        rd.fail("scenario.dt", f"{dt:g} is out of range; allowed: (0, inf)")
+    if not t_final > t0:
+        rd.fail("scenario.t_final", f"{t_final:g} is out of range; must be > t0 = {t0:g}")
+
+    reference = _parse_reference(rd, doc["reference"])
+
+    robot = rd.table(doc["robot"], "robot")
+    rd.keys(robot, "robot", ("name", "initial_pose", "wheels"), ("initial_pose",))
+    pose = rd.vector(robot["initial_pose"], "robot.initial_pose", 3)
+    robot_name = rd.string(robot["name"], "robot.name") if "name" in robot else None
+    wheels = _parse_wheels(rd, robot["wheels"]) if "wheels" in robot else None
+
+    obstacles, obstacle_names = _parse_obstacles(rd, doc.get("obstacles", []))
+
+    base = _apply_controller(rd, rd.table(doc["controller"], "controller"), "controller",
+                             ControllerParams())
+    presets: dict[str, ControllerParams] = {BASE_PRESET: base}
+    for pname, ptable in rd.table(doc.get("presets", {}), "presets").items():
+        path = f"presets.{pname}"
+        if pname == BASE_PRESET:
+            rd.fail(path, f"the {BASE_PRESET!r} preset is the [controller] table itself; "
+                          "put its values there")
+        presets[pname] = _apply_controller(rd, rd.table(ptable, path), path, base)
+    for pname, params in presets.items():
+        section = "controller" if pname == BASE_PRESET else f"presets.{pname}"
+        _check_preset(rd, pname, section, params, reference, obstacles, pose, t0)
+
+    extra = {key: doc[key] for key in RESERVED_TABLES if key in doc}
     return Scenario(
-        name="paper",
-        params=paper_params(m),
-        reference=Sinusoid(vx=0.5, amplitude=-10.0, omega=0.05, x0=0.0, y0=0.0),
-        obstacles=paper_obstacles(),
-        initial_pose=np.array([-10.0, -8.0, 0.5 * math.pi]),
-        t0=0.0,
-        t_final=300.0,
-        dt=1e-3,
-        description=(
-            "Paper section A: sinusoidal reference, two static obstacles and one moving at "
-            f"(-0.2, 0) m/s, R_o = 1.5 m, rho_o = 2.5 m; method {m.name}"
-        ),
+        name=name,
+        params=base.copy(),
+        reference=reference,
+        obstacles=obstacles,
+        initial_pose=pose,
+        t0=t0,
+        t_final=t_final,
+        dt=dt,
+        description=description,
+        presets=presets,
+        wheels=wheels,
+        source=source,
+        robot_name=robot_name,
+        obstacle_names=obstacle_names,
+        extra=extra,
     )
 
 
-#: Scenario factories by name (each takes the method).
-SCENARIOS: dict[str, Callable[..., Scenario]] = {"paper": paper_scenario}
-
-
-def get_scenario(name: str, method: str | Method = "proposed") -> Scenario:
-    """The scenario called ``name`` for ``method``; ValueError for an unknown name."""
-    try:
-        factory = SCENARIOS[name]
-    except KeyError:
-        raise ValueError(
-            f"scenario = {name!r} is unknown; allowed: {', '.join(sorted(SCENARIOS))}"
-        ) from None
-    return factory(method)
+# ------------------------------------------------------------------------------ geometry ---
 
 
 def obstacle_centres(obstacle: Obstacle, times: np.ndarray) -> np.ndarray:

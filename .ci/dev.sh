@@ -2,7 +2,7 @@
 # safetrack developer script -- the one entry point for local work and CI.
 #
 #   bash .ci/dev.sh setup   # system packages, .venv, (re)install the Python package if sources changed
-#   bash .ci/dev.sh run     # setup + run the paper scenario into out/paper
+#   bash .ci/dev.sh run     # setup + safetrack reproduce (the paper scenario) into out/paper
 #   bash .ci/dev.sh test    # setup + C++ tests + install/consumer check + ruff + pytest
 #   bash .ci/dev.sh bench   # setup + C++ and Python benchmarks
 #
@@ -219,8 +219,8 @@ cmd_setup() { setup; log "Setup complete"; }
 
 cmd_run() {
   setup
-  log "Running paper scenario -> out/paper"
-  "$VENV/bin/safetrack" simulate --scenario paper --out out/paper "$@"
+  log "Reproducing the paper (both presets, three methods, ZOH and continuous) -> out/paper"
+  "$VENV/bin/safetrack" reproduce --scenario paper --out out/paper "$@"
 }
 
 cmd_test() {

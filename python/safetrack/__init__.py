@@ -61,8 +61,18 @@ from ._core import (
     unicycle_derivative,
     wrap_angle,
 )
+from .scenarios import Scenario, ScenarioError, list_scenarios, load_scenario
 
 __version__: str = _core.__version__
+
+
+def __getattr__(name: str) -> object:
+    # The continuous-time model imports scipy: loaded on first use only.
+    if name in ("simulate_continuous", "ContinuousResult"):
+        from . import continuous
+
+        return getattr(continuous, name)
+    raise AttributeError(f"module 'safetrack' has no attribute {name!r}")
 
 
 class Status(enum.IntFlag):
@@ -93,6 +103,7 @@ __all__ = [
     "Circle",
     "Command",
     "Controller",
+    "ContinuousResult",
     "ControllerParams",
     "Diagnostics",
     "DifferentialWheels",
@@ -107,6 +118,8 @@ __all__ = [
     "PerformanceParams",
     "ResetReport",
     "SampledTrajectory",
+    "Scenario",
+    "ScenarioError",
     "SimulationResult",
     "Sinusoid",
     "Status",
@@ -129,11 +142,14 @@ __all__ = [
     "initial_sign",
     "integrate_exact",
     "integrate_rk4",
+    "list_scenarios",
+    "load_scenario",
     "performance_rho",
     "phi_d_dot",
     "proximity_tau",
     "reference_radial_speed",
     "simulate",
+    "simulate_continuous",
     "status",
     "tracking_errors",
     "transform_error",

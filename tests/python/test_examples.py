@@ -21,3 +21,14 @@ def test_minimal_python_example_runs_clean() -> None:
     assert 0.0 < min_h < 1.0  # the CBF is binding somewhere (min intervention), never violated
     assert abs(e1 - 0.1) < 0.01  # e1 settled on the shifted funnel centre rho_1inf (0.6-0.2)/2
     assert abs(e2) < 1e-3
+
+
+def test_package_exports_scenarios_and_continuous_model() -> None:
+    import safetrack as st
+
+    assert set(st.list_scenarios()) >= {"paper", "experiment"}
+    scenario = st.load_scenario("paper")
+    assert scenario.preset("robust").iota == 10.0
+    assert callable(st.simulate_continuous)
+    for name in st.__all__:
+        assert hasattr(st, name), name

@@ -13,7 +13,15 @@ endif()
 option(SAFETRACK_BUILD_TESTS "Build the C++ unit/property tests" ${SAFETRACK_IS_TOP_LEVEL})
 option(SAFETRACK_BUILD_PYTHON "Build the pybind11 extension module" OFF)
 option(SAFETRACK_BUILD_BENCHMARKS "Build the Google Benchmark micro-benchmarks" OFF)
-option(SAFETRACK_BUILD_BRIDGE "Build the LCM bridge (not implemented yet)" OFF)
+# The LCM bridge (src/): on by default in a wheel build, so that `pip install .` installs it.
+if(DEFINED SKBUILD)
+  set(_safetrack_bridge_default ON)
+else()
+  set(_safetrack_bridge_default OFF)
+endif()
+option(SAFETRACK_BUILD_BRIDGE
+       "Build safetrack-bridge and the LCM types (needs the lcm Python wheel and toml++)"
+       ${_safetrack_bridge_default})
 option(SAFETRACK_WERROR "Treat compiler warnings as errors" OFF)
 
 if(DEFINED SKBUILD)
@@ -64,7 +72,7 @@ target_include_directories(safetrack INTERFACE
 target_link_libraries(safetrack INTERFACE Eigen3::Eigen)
 
 if(SAFETRACK_BUILD_BRIDGE)
-  message(STATUS "safetrack: SAFETRACK_BUILD_BRIDGE=ON, but the LCM bridge is not implemented yet; nothing is built")
+  add_subdirectory(src)
 endif()
 
 # Install headers + CMake package (not when building a Python wheel).
@@ -101,6 +109,9 @@ endif()
 if(SAFETRACK_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests/cpp)
+  if(SAFETRACK_BUILD_BRIDGE)
+    add_subdirectory(tests/cpp/bridge)
+  endif()
 endif()
 
 if(SAFETRACK_BUILD_BENCHMARKS)

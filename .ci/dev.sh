@@ -42,7 +42,7 @@ pkg_installed() {
 
 setup_system() {
   log "Checking system packages"
-  local want=(libeigen3-dev doctest-dev libbenchmark-dev)
+  local want=(libeigen3-dev doctest-dev libbenchmark-dev libtomlplusplus-dev)
   command -v c++ >/dev/null 2>&1 || want+=(g++)
   if ! command -v python3 >/dev/null 2>&1; then
     want+=(python3 python3-venv)
@@ -169,6 +169,8 @@ configure_cpp() {
     -DCMAKE_BUILD_TYPE=Release \
     -DSAFETRACK_BUILD_TESTS=ON \
     -DSAFETRACK_BUILD_BENCHMARKS=ON \
+    -DSAFETRACK_BUILD_BRIDGE=ON \
+    -DPython_EXECUTABLE="$PY" \
     -DSAFETRACK_TEST_COUNT="$count" \
     -DSAFETRACK_TEST_SEED="${SAFETRACK_TEST_SEED:-1}"
 }

@@ -1,0 +1,821 @@
+// Configuration of safetrack-bridge; see bridge_config.hpp for the schema.
+#include "bridge_config.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cstdio>
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <sstream>
+#include <utility>
+
+#include <toml++/toml.h>
+
+namespace safetrack_bridge {
+
+const char* name(Mode m) noexcept { return m == Mode::on_pose ? "on_pose" : "fixed_rate"; }
+const char* name(ReferenceSource s) noexcept {
+  return s == ReferenceSource::config ? "config" : "stream";
+}
+const char* name(Restart r) noexcept { return r == Restart::resume ? "resume" : "reset"; }
+const char* name(AfterFinal a) noexcept { return a == AfterFinal::stop ? "stop" : "continue"; }
+const char* name(WheelType w) noexcept {
+  return w == WheelType::mecanum ? "mecanum" : w == WheelType::differential ? "differential" : "none";
+}
+
+std::size_t BridgeConfig::tracked_count() const {
+  return static_cast<std::size_t>(std::count_if(obstacles.begin(), obstacles.end(),
+                                                [](const ObstacleConfig& o) { return o.tracked; }));
+}
+
+namespace {
+
+constexpr const char* kBasePreset = "paper";
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+std::string fmt(double v) {
+  std::ostringstream s;
+  s.precision(10);
+  s << v;
+  return s.str();
+}
+
+std::string type_name(const toml::node& n) {
+  switch (n.type()) {
+    case toml::node_type::table: return "table";
+    case toml::node_type::array: return "array";
+    case toml::node_type::string: return "string";
+    case toml::node_type::integer: return "integer";
+    case toml::node_type::floating_point: return "float";
+    case toml::node_type::boolean: return "bool";
+    default: return "date/time";
+  }
+}
+
+std::string show(const toml::node& n) {
+  std::ostringstream s;
+  if (n.is_string())
+    s << '"' << n.as_string()->get() << '"';
+  else if (n.is_table() || n.is_array())
+    s << "";
+  else
+    s << toml::node_view<const toml::node>(n);
+  std::string text = s.str();
+  if (text.size() > 60) text = text.substr(0, 57) + "...";
+  return text.empty() ? text : " " + text;
+}
+
+std::string join(const std::vector<std::string>& v) {
+  std::string out;
+  for (const auto& s : v) out += (out.empty() ? "" : ", ") + s;
+  return out;
+}
+
+//! Typed access to the parsed TOML with errors naming the file, key path and line.
+class Reader {
+ public:
+  explicit Reader(std::string source) : source_(std::move(source)) {}
+
+  [[noreturn]] void fail(const std::string& path, const std::string& msg,
+                         const toml::node* n = nullptr) const {
+    std::string m = msg;
+    if (n != nullptr && n->source().begin.line > 0)
+      m += " (line " + std::to_string(n->source().begin.line) + ")";
+    throw ConfigError(source_, path, m);
+  }
+
+  const toml::table& table(const toml::node& n, const std::string& path) const {
+    if (!n.is_table()) fail(path, "expected a table, got " + type_name(n) + show(n), &n);
+    return *n.as_table();
+  }
+
+  void keys(const toml::table& t, const std::string& path, const std::vector<std::string>& allowed,
+            const std::vector<std::string>& required = {}) const {
+    const std::string prefix = path.empty() ? "" : path + ".";
+    for (auto&& [k, v] : t) {
+      const std::string key(k.str());
+      if (std::find(allowed.begin(), allowed.end(), key) == allowed.end())
+        fail(prefix + key, "unknown key" + did_you_mean(key, allowed) + "; allowed: " + join(allowed),
+             &v);
+    }
+    for (const auto& r : required)
+      if (!t.contains(r)) fail(prefix + r, "missing required key", path.empty() ? nullptr : &t);
+  }
+
+  double number(const toml::node& n, const std::string& path, bool allow_inf = false) const {
+    if (n.is_string() && allow_inf) {
+      std::string s = n.as_string()->get();
+      std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
+      if (s == "inf" || s == "+inf") return kInf;
+    }
+    double f = 0.0;
+    if (n.is_integer())
+      f = static_cast<double>(n.as_integer()->get());
+    else if (n.is_floating_point())
+      f = n.as_floating_point()->get();
+    else
+      fail(path, std::string("expected a number") + (allow_inf ? " or \"inf\"" : "") + ", got " +
+                     type_name(n) + show(n),
+           &n);
+    if (std::isnan(f)) fail(path, "expected a number, got nan", &n);
+    if (std::isinf(f) && !(allow_inf && f > 0)) fail(path, "expected a finite number, got " + fmt(f), &n);
+    return f;
+  }
+
+  std::int64_t integer(const toml::node& n, const std::string& path) const {
+    if (!n.is_integer()) fail(path, "expected an integer, got " + type_name(n) + show(n), &n);
+    return n.as_integer()->get();
+  }
+
+  std::string string(const toml::node& n, const std::string& path) const {
+    if (!n.is_string()) fail(path, "expected a string, got " + type_name(n) + show(n), &n);
+    return n.as_string()->get();
+  }
+
+  std::string choice(const toml::node& n, const std::string& path,
+                     const std::vector<std::string>& allowed) const {
+    const std::string s = string(n, path);
+    if (std::find(allowed.begin(), allowed.end(), s) == allowed.end())
+      fail(path, "\"" + s + "\" is unknown" + did_you_mean(s, allowed) + "; allowed: " + join(allowed),
+           &n);
+    return s;
+  }
+
+  std::vector<double> vector(const toml::node& n, const std::string& path, int size) const {
+    const std::string what =
+        size >= 0 ? "an array of " + std::to_string(size) + " numbers" : "an array of numbers";
+    if (!n.is_array()) fail(path, "expected " + what + ", got " + type_name(n) + show(n), &n);
+    const toml::array& a = *n.as_array();
+    if (size >= 0 && a.size() != static_cast<std::size_t>(size))
+      fail(path, "expected " + what + ", got an array of " + std::to_string(a.size()), &n);
+    std::vector<double> out;
+    out.reserve(a.size());
+    for (std::size_t k = 0; k < a.size(); ++k)
+      out.push_back(number(a[k], path + "[" + std::to_string(k) + "]"));
+    return out;
+  }
+
+  safetrack::Vec2 vec2(const toml::node& n, const std::string& path) const {
+    const auto v = vector(n, path, 2);
+    return safetrack::Vec2(v[0], v[1]);
+  }
+
+  std::vector<safetrack::Vec2> points(const toml::node& n, const std::string& path) const {
+    if (!n.is_array())
+      fail(path, "expected an array of [x, y] pairs, got " + type_name(n) + show(n), &n);
+    const toml::array& a = *n.as_array();
+    std::vector<safetrack::Vec2> out;
+    out.reserve(a.size());
+    for (std::size_t k = 0; k < a.size(); ++k) out.push_back(vec2(a[k], path + "[" + std::to_string(k) + "]"));
+    return out;
+  }
+
+  const std::string& source() const { return source_; }
+
+ private:
+  //! Optimal-string-alignment distance (Levenshtein plus adjacent transpositions).
+  static std::size_t distance(const std::string& a, const std::string& b) {
+    const std::size_t n = a.size(), m = b.size();
+    std::vector<std::vector<std::size_t>> d(n + 1, std::vector<std::size_t>(m + 1));
+    for (std::size_t i = 0; i <= n; ++i) d[i][0] = i;
+    for (std::size_t j = 0; j <= m; ++j) d[0][j] = j;
+    for (std::size_t i = 1; i <= n; ++i)
+      for (std::size_t j = 1; j <= m; ++j) {
+        const std::size_t cost = a[i - 1] == b[j - 1] ? 0 : 1;
+        d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + cost});
+        if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1])
+          d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
+      }
+    return d[n][m];
+  }
+  static std::string did_you_mean(const std::string& key, const std::vector<std::string>& allowed) {
+    std::string best;
+    std::size_t best_d = std::numeric_limits<std::size_t>::max();
+    for (const auto& a : allowed) {
+      const std::size_t d = distance(key, a);
+      if (d < best_d) best_d = d, best = a;
+    }
+    const std::size_t limit = std::max<std::size_t>(1, std::max(key.size(), best.size()) / 3);
+    return (!best.empty() && best_d <= limit) ? " (did you mean \"" + best + "\"?)" : "";
+  }
+
+  std::string source_;
+};
+
+const std::vector<std::string> kPerfFields = {"rho_0", "rho_inf", "mu", "delta_r", "delta_l"};
+const std::vector<std::string> kControllerFields = {
+    "perf_1", "perf_2",  "kappa_1",         "kappa_2", "l_1",   "l_2",   "iota",
+    "tau_combination",   "tau_scale",       "tau_max", "alpha", "surge_law",
+    "method",            "u_max",           "w_max",   "e1_min", "cos_e2_min", "q_max",
+    "max_obstacles"};
+const std::vector<std::string> kMethods = {"proposed", "inflexible", "no_filter"};
+
+safetrack::Method method_from(const std::string& s) {
+  if (s == "inflexible") return safetrack::Method::inflexible;
+  if (s == "no_filter") return safetrack::Method::no_filter;
+  return safetrack::Method::proposed;
+}
+const char* method_name(safetrack::Method m) {
+  switch (m) {
+    case safetrack::Method::inflexible: return "inflexible";
+    case safetrack::Method::no_filter: return "no_filter";
+    default: return "proposed";
+  }
+}
+
+void apply_controller(const Reader& rd, const toml::table& t, const std::string& path,
+                      safetrack::ControllerParams& p) {
+  rd.keys(t, path, kControllerFields);
+  for (auto&& [k, v] : t) {
+    const std::string key(k.str());
+    const std::string kp = path + "." + key;
+    if (key == "perf_1" || key == "perf_2") {
+      const toml::table& pt = rd.table(v, kp);
+      rd.keys(pt, kp, kPerfFields);
+      safetrack::PerformanceParams& pp = key == "perf_1" ? p.perf_1 : p.perf_2;
+      for (auto&& [fk, fv] : pt) {
+        const std::string f(fk.str());
+        const double x = rd.number(fv, kp + "." + f);
+        if (f == "rho_0") pp.rho_0 = x;
+        else if (f == "rho_inf") pp.rho_inf = x;
+        else if (f == "mu") pp.mu = x;
+        else if (f == "delta_r") pp.delta_r = x;
+        else pp.delta_l = x;
+      }
+    } else if (key == "tau_combination") {
+      p.tau_combination = rd.choice(v, kp, {"sum", "max"}) == "sum" ? safetrack::TauCombination::sum
+                                                                    : safetrack::TauCombination::max;
+    } else if (key == "surge_law") {
+      p.surge_law = rd.choice(v, kp, {"exact", "previous_u"}) == "exact"
+                        ? safetrack::SurgeLaw::exact
+                        : safetrack::SurgeLaw::previous_u;
+    } else if (key == "method") {
+      p.method = method_from(rd.choice(v, kp, kMethods));
+    } else if (key == "tau_scale") {
+      const auto a = rd.vector(v, kp, 4);
+      std::copy(a.begin(), a.end(), p.tau_scale.begin());
+    } else if (key == "max_obstacles") {
+      const std::int64_t n = rd.integer(v, kp);
+      if (n < 1 || n > 1000000) rd.fail(kp, std::to_string(n) + " is out of range; allowed: [1, 1000000]", &v);
+      p.max_obstacles = static_cast<std::size_t>(n);
+    } else {
+      const bool inf_ok = key == "u_max" || key == "w_max";
+      const double x = rd.number(v, kp, inf_ok);
+      if (key == "kappa_1") p.kappa_1 = x;
+      else if (key == "kappa_2") p.kappa_2 = x;
+      else if (key == "l_1") p.l_1 = x;
+      else if (key == "l_2") p.l_2 = x;
+      else if (key == "iota") p.iota = x;
+      else if (key == "tau_max") p.tau_max = x;
+      else if (key == "alpha") p.alpha = x;
+      else if (key == "u_max") p.u_max = x;
+      else if (key == "w_max") p.w_max = x;
+      else if (key == "e1_min") p.e1_min = x;
+      else if (key == "cos_e2_min") p.cos_e2_min = x;
+      else p.q_max = x;
+    }
+  }
+}
+
+void parse_reference(const Reader& rd, const toml::node& node, BridgeConfig& c) {
+  const toml::table& t = rd.table(node, "reference");
+  if (!t.contains("type")) rd.fail("reference.type", "missing required key", &t);
+  const std::string type =
+      rd.choice(*t.get("type"), "reference.type", {"sinusoid", "line", "circle", "lemniscate", "sampled"});
+  c.reference_type = type;
+  auto keys = [&](std::vector<std::string> req, std::vector<std::string> opt) {
+    std::vector<std::string> allowed = {"type"};
+    allowed.insert(allowed.end(), req.begin(), req.end());
+    allowed.insert(allowed.end(), opt.begin(), opt.end());
+    rd.keys(t, "reference", allowed, req);
+  };
+  auto num = [&](const char* k) { return rd.number(*t.get(k), std::string("reference.") + k); };
+  auto v2 = [&](const char* k) { return rd.vec2(*t.get(k), std::string("reference.") + k); };
+  if (type == "sinusoid") {
+    keys({"vx", "amplitude", "omega", "x0", "y0"}, {});
+    safetrack::Sinusoid s;
+    s.vx = num("vx");
+    s.amplitude = num("amplitude");
+    s.omega = num("omega");
+    s.x0 = num("x0");
+    s.y0 = num("y0");
+    c.reference = s;
+  } else if (type == "line") {
+    keys({"start", "velocity"}, {});
+    safetrack::Line l;
+    l.start = v2("start");
+    l.velocity = v2("velocity");
+    c.reference = l;
+  } else if (type == "circle") {
+    keys({"center", "radius", "omega"}, {"phase"});
+    safetrack::Circle ci;
+    ci.center = v2("center");
+    ci.radius = num("radius");
+    ci.omega = num("omega");
+    ci.phase = t.contains("phase") ? num("phase") : 0.0;
+    c.reference = ci;
+  } else if (type == "lemniscate") {
+    keys({"center", "a", "omega"}, {});
+    safetrack::Lemniscate le;
+    le.center = v2("center");
+    le.a = num("a");
+    le.omega = num("omega");
+    c.reference = le;
+  } else {
+    keys({"times", "positions"}, {"velocities"});
+    std::vector<double> times = rd.vector(*t.get("times"), "reference.times", -1);
+    std::vector<safetrack::Vec2> pos = rd.points(*t.get("positions"), "reference.positions");
+    std::vector<safetrack::Vec2> vel;
+    if (t.contains("velocities")) {
+      vel = rd.points(*t.get("velocities"), "reference.velocities");
+    } else if (times.size() >= 2 && pos.size() == times.size()) {
+      // Central differences, one-sided at the ends (as safetrack.SampledTrajectory).
+      const std::size_t n = times.size();
+      vel.assign(n, safetrack::Vec2::Zero());
+      vel[0] = (pos[1] - pos[0]) / (times[1] - times[0]);
+      vel[n - 1] = (pos[n - 1] - pos[n - 2]) / (times[n - 1] - times[n - 2]);
+      for (std::size_t k = 1; k + 1 < n; ++k)
+        vel[k] = (pos[k + 1] - pos[k - 1]) / (times[k + 1] - times[k - 1]);
+    }
+    try {
+      c.reference = safetrack::SampledTrajectory(std::move(times), std::move(pos), std::move(vel));
+    } catch (const std::invalid_argument& e) {
+      rd.fail("reference", e.what(), &t);
+    }
+  }
+  // Every closed form must give finite samples.
+  const safetrack::ReferenceSample s = c.reference.sample(c.t0);
+  if (!safetrack::all_finite(s)) rd.fail("reference", "the reference is not finite at t0", &t);
+}
+
+void parse_wheels(const Reader& rd, const toml::node& node, BridgeConfig& c) {
+  const std::string path = "robot.wheels";
+  const toml::table& t = rd.table(node, path);
+  if (!t.contains("type")) rd.fail(path + ".type", "missing required key", &t);
+  const std::string type = rd.choice(*t.get("type"), path + ".type", {"mecanum", "differential"});
+  auto num = [&](const char* k) {
+    return rd.number(*t.get(k), path + "." + k, std::string(k) == "max_wheel_speed");
+  };
+  try {
+    if (type == "mecanum") {
+      rd.keys(t, path, {"type", "lx", "ly", "radius", "max_wheel_speed"},
+              {"lx", "ly", "radius", "max_wheel_speed"});
+      c.wheel_type = WheelType::mecanum;
+      c.mecanum.lx = num("lx");
+      c.mecanum.ly = num("ly");
+      c.mecanum.radius = num("radius");
+      c.mecanum.max_wheel_speed = num("max_wheel_speed");
+      c.mecanum.validate();
+    } else {
+      rd.keys(t, path, {"type", "track_width", "radius", "max_wheel_speed"},
+              {"track_width", "radius", "max_wheel_speed"});
+      c.wheel_type = WheelType::differential;
+      c.differential.track_width = num("track_width");
+      c.differential.radius = num("radius");
+      c.differential.max_wheel_speed = num("max_wheel_speed");
+      c.differential.validate();
+    }
+  } catch (const std::invalid_argument& e) {
+    rd.fail(path, e.what(), &t);
+  }
+}
+
+void parse_obstacles(const Reader& rd, const toml::node& node, BridgeConfig& c) {
+  if (!node.is_array())
+    rd.fail("obstacles", "expected an array of tables ([[obstacles]]), got " + type_name(node), &node);
+  const toml::array& a = *node.as_array();
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    const std::string path = "obstacles[" + std::to_string(k) + "]";
+    const toml::table& t = rd.table(a[k], path);
+    rd.keys(t, path, {"name", "position", "velocity", "radius", "margin", "beta"},
+            {"position", "radius", "margin", "beta"});
+    ObstacleConfig o;
+    if (t.contains("name")) o.name = rd.string(*t.get("name"), path + ".name");
+    o.obstacle.position = rd.vec2(*t.get("position"), path + ".position");
+    o.obstacle.velocity =
+        t.contains("velocity") ? rd.vec2(*t.get("velocity"), path + ".velocity") : safetrack::Vec2::Zero();
+    o.obstacle.radius = rd.number(*t.get("radius"), path + ".radius");
+    o.obstacle.margin = rd.number(*t.get("margin"), path + ".margin");
+    o.obstacle.beta = rd.number(*t.get("beta"), path + ".beta");
+    const std::string why = safetrack::obstacle_error(o.obstacle);
+    if (!why.empty()) rd.fail(path, why, &t);
+    c.obstacles.push_back(std::move(o));
+  }
+}
+
+void parse_lcm(const Reader& rd, const toml::node& node, BridgeConfig& c,
+               std::vector<std::string>& tracked, const toml::node*& tracked_node) {
+  const toml::table& t = rd.table(node, "lcm");
+  rd.keys(t, "lcm",
+          {"url", "robot_body", "tracked_obstacles", "mode", "rate_hz", "watchdog_timeout", "preset",
+           "method", "reference_source", "reference_timeout", "restart", "after_t_final",
+           "velocity_time_constant", "obstacle_timeout", "quaternion_tolerance", "max_bodies",
+           "channels"});
+  for (auto&& [k, v] : t) {
+    const std::string key(k.str());
+    const std::string kp = "lcm." + key;
+    if (key == "url") c.url = rd.string(v, kp);
+    else if (key == "robot_body") c.robot_body = rd.string(v, kp);
+    else if (key == "tracked_obstacles") {
+      tracked_node = &v;
+      if (!v.is_array()) rd.fail(kp, "expected an array of obstacle names, got " + type_name(v), &v);
+      const toml::array& a = *v.as_array();
+      for (std::size_t i = 0; i < a.size(); ++i)
+        tracked.push_back(rd.string(a[i], kp + "[" + std::to_string(i) + "]"));
+    } else if (key == "mode")
+      c.mode = rd.choice(v, kp, {"on_pose", "fixed_rate"}) == "on_pose" ? Mode::on_pose : Mode::fixed_rate;
+    else if (key == "rate_hz") c.rate_hz = rd.number(v, kp);
+    else if (key == "watchdog_timeout") c.watchdog_timeout = rd.number(v, kp);
+    else if (key == "preset") c.preset = rd.string(v, kp);
+    else if (key == "method") {
+      c.method = rd.string(v, kp);
+      if (!c.method.empty()) rd.choice(v, kp, kMethods);
+    } else if (key == "reference_source")
+      c.reference_source = rd.choice(v, kp, {"config", "stream"}) == "config" ? ReferenceSource::config
+                                                                             : ReferenceSource::stream;
+    else if (key == "reference_timeout") c.reference_timeout = rd.number(v, kp);
+    else if (key == "restart")
+      c.restart = rd.choice(v, kp, {"resume", "reset"}) == "resume" ? Restart::resume : Restart::reset;
+    else if (key == "after_t_final")
+      c.after_t_final =
+          rd.choice(v, kp, {"stop", "continue"}) == "stop" ? AfterFinal::stop : AfterFinal::continue_;
+    else if (key == "velocity_time_constant") c.velocity_time_constant = rd.number(v, kp);
+    else if (key == "obstacle_timeout") c.obstacle_timeout = rd.number(v, kp);
+    else if (key == "quaternion_tolerance") c.quaternion_tolerance = rd.number(v, kp);
+    else if (key == "max_bodies") {
+      const std::int64_t n = rd.integer(v, kp);
+      if (n < 1 || n > 100000) rd.fail(kp, std::to_string(n) + " is out of range; allowed: [1, 100000]", &v);
+      c.max_bodies = static_cast<int>(n);
+    } else {  // channels
+      const toml::table& ct = rd.table(v, kp);
+      rd.keys(ct, kp, {"mocap_frame", "mocap_pose", "obstacles", "reference", "command", "status"});
+      for (auto&& [ck, cv] : ct) {
+        const std::string ch(ck.str());
+        const std::string s = rd.string(cv, kp + "." + ch);
+        if (ch == "mocap_frame") c.channels.mocap_frame = s;
+        else if (ch == "mocap_pose") c.channels.mocap_pose = s;
+        else if (ch == "obstacles") c.channels.obstacles = s;
+        else if (ch == "reference") c.channels.reference = s;
+        else if (ch == "command") c.channels.command = s;
+        else c.channels.status = s;
+      }
+    }
+  }
+}
+
+//! Range checks of the [lcm] values (after the overrides).
+void check_lcm(const Reader& rd, const BridgeConfig& c) {
+  auto pos = [&](const char* key, double v) {
+    if (!(std::isfinite(v) && v > 0.0))
+      rd.fail(std::string("lcm.") + key, fmt(v) + " is out of range; allowed: (0, inf)");
+  };
+  pos("rate_hz", c.rate_hz);
+  if (c.rate_hz > 100000.0) rd.fail("lcm.rate_hz", fmt(c.rate_hz) + " is out of range; allowed: (0, 100000]");
+  pos("watchdog_timeout", c.watchdog_timeout);
+  pos("reference_timeout", c.reference_timeout);
+  pos("obstacle_timeout", c.obstacle_timeout);
+  if (!(std::isfinite(c.velocity_time_constant) && c.velocity_time_constant >= 0.0))
+    rd.fail("lcm.velocity_time_constant", fmt(c.velocity_time_constant) + " is out of range; allowed: [0, inf)");
+  if (!(c.quaternion_tolerance > 0.0 && c.quaternion_tolerance < 1.0))
+    rd.fail("lcm.quaternion_tolerance", fmt(c.quaternion_tolerance) + " is out of range; allowed: (0, 1)");
+  if (c.robot_body.empty()) rd.fail("lcm.robot_body", "must not be empty");
+  if (c.channels.command.empty()) rd.fail("lcm.channels.command", "must not be empty");
+  if (c.channels.status.empty()) rd.fail("lcm.channels.status", "must not be empty");
+  if (c.channels.mocap_frame.empty() && c.channels.mocap_pose.empty())
+    rd.fail("lcm.channels", "mocap_frame and mocap_pose are both empty: no pose input");
+  if (c.reference_source == ReferenceSource::stream && c.channels.reference.empty())
+    rd.fail("lcm.channels.reference", "must not be empty with reference_source = \"stream\"");
+  const std::vector<std::pair<const char*, const std::string*>> chans = {
+      {"mocap_frame", &c.channels.mocap_frame}, {"mocap_pose", &c.channels.mocap_pose},
+      {"obstacles", &c.channels.obstacles},     {"reference", &c.channels.reference},
+      {"command", &c.channels.command},         {"status", &c.channels.status}};
+  for (std::size_t i = 0; i < chans.size(); ++i)
+    for (std::size_t j = i + 1; j < chans.size(); ++j)
+      if (!chans[i].second->empty() && *chans[i].second == *chans[j].second)
+        rd.fail(std::string("lcm.channels.") + chans[j].first,
+                "\"" + *chans[j].second + "\" is also lcm.channels." + chans[i].first);
+}
+
+}  // namespace
+
+BridgeConfig parse_config(std::string_view text, const std::string& source, const Overrides& ov) {
+  const Reader rd(source);
+  toml::table doc;
+  try {
+    doc = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    throw ConfigError(source, "",
+                      "invalid TOML: " + std::string(e.description()) + " (line " +
+                          std::to_string(e.source().begin.line) + ", column " +
+                          std::to_string(e.source().begin.column) + ")");
+  }
+  rd.keys(doc, "", {"scenario", "reference", "robot", "obstacles", "controller", "presets", "lcm"},
+          {"scenario", "reference", "robot", "controller"});
+
+  BridgeConfig c;
+  c.source = source;
+
+  // [scenario]
+  const toml::table& sc = rd.table(*doc.get("scenario"), "scenario");
+  rd.keys(sc, "scenario", {"name", "description", "t0", "t_final", "dt"}, {"name", "t_final", "dt"});
+  c.scenario_name = rd.string(*sc.get("name"), "scenario.name");
+  if (sc.contains("description")) c.description = rd.string(*sc.get("description"), "scenario.description");
+  c.t0 = sc.contains("t0") ? rd.number(*sc.get("t0"), "scenario.t0") : 0.0;
+  c.t_final = rd.number(*sc.get("t_final"), "scenario.t_final");
+  c.dt = rd.number(*sc.get("dt"), "scenario.dt");
+  if (!(c.dt > 0.0)) rd.fail("scenario.dt", fmt(c.dt) + " is out of range; allowed: (0, inf)", sc.get("dt"));
+  if (!(c.t_final > c.t0))
+    rd.fail("scenario.t_final", fmt(c.t_final) + " is out of range; must be > t0 = " + fmt(c.t0),
+            sc.get("t_final"));
+  c.rate_hz = 1.0 / c.dt;
+
+  parse_reference(rd, *doc.get("reference"), c);
+
+  // [robot]
+  const toml::table& robot = rd.table(*doc.get("robot"), "robot");
+  rd.keys(robot, "robot", {"name", "initial_pose", "wheels"}, {"initial_pose"});
+  const auto pose = rd.vector(*robot.get("initial_pose"), "robot.initial_pose", 3);
+  c.initial_pose = std::array<double, 3>{pose[0], pose[1], pose[2]};
+  if (robot.contains("name")) {
+    c.robot_name = rd.string(*robot.get("name"), "robot.name");
+    if (!c.robot_name.empty()) c.robot_body = c.robot_name;
+  }
+  if (robot.contains("wheels")) parse_wheels(rd, *robot.get("wheels"), c);
+
+  if (doc.contains("obstacles")) parse_obstacles(rd, *doc.get("obstacles"), c);
+
+  // [controller] and [presets.*]
+  safetrack::ControllerParams base;
+  apply_controller(rd, rd.table(*doc.get("controller"), "controller"), "controller", base);
+  c.presets.push_back(kBasePreset);
+  const toml::table* presets = nullptr;
+  if (doc.contains("presets")) {
+    presets = &rd.table(*doc.get("presets"), "presets");
+    for (auto&& [k, v] : *presets) {
+      const std::string pname(k.str());
+      if (pname == kBasePreset)
+        rd.fail("presets." + pname,
+                "the \"paper\" preset is the [controller] table itself; put its values there", &v);
+      rd.table(v, "presets." + pname);
+      c.presets.push_back(pname);
+    }
+  }
+
+  // [lcm]
+  std::vector<std::string> tracked;
+  const toml::node* tracked_node = nullptr;
+  if (doc.contains("lcm")) parse_lcm(rd, *doc.get("lcm"), c, tracked, tracked_node);
+  for (std::size_t i = 0; i < tracked.size(); ++i) {
+    const std::string kp = "lcm.tracked_obstacles[" + std::to_string(i) + "]";
+    if (tracked[i].empty()) rd.fail(kp, "must not be empty", tracked_node);
+    if (tracked[i] == c.robot_body) rd.fail(kp, "\"" + tracked[i] + "\" is the robot's mocap body", tracked_node);
+    auto it = std::find_if(c.obstacles.begin(), c.obstacles.end(),
+                           [&](const ObstacleConfig& o) { return o.name == tracked[i]; });
+    if (it == c.obstacles.end())
+      rd.fail(kp, "\"" + tracked[i] + "\" is not the name of any [[obstacles]] entry", tracked_node);
+    if (it->tracked) rd.fail(kp, "\"" + tracked[i] + "\" is listed twice", tracked_node);
+    it->tracked = true;
+  }
+
+  // Command-line overrides.
+  if (ov.lcm_url) c.url = *ov.lcm_url;
+  if (ov.preset) c.preset = *ov.preset;
+  if (ov.method) {
+    if (std::find(kMethods.begin(), kMethods.end(), *ov.method) == kMethods.end())
+      throw ConfigError(source, "--method", "\"" + *ov.method + "\" is unknown; allowed: " + join(kMethods));
+    c.method = *ov.method;
+  }
+  if (ov.mode) {
+    if (*ov.mode == "on_pose") c.mode = Mode::on_pose;
+    else if (*ov.mode == "fixed_rate") c.mode = Mode::fixed_rate;
+    else throw ConfigError(source, "--mode", "\"" + *ov.mode + "\" is unknown; allowed: on_pose, fixed_rate");
+  }
+  if (ov.rate_hz) c.rate_hz = *ov.rate_hz;
+  if (ov.watchdog_timeout) c.watchdog_timeout = *ov.watchdog_timeout;
+  check_lcm(rd, c);
+
+  // Effective controller parameters: [controller], then the preset, then the method.
+  if (std::find(c.presets.begin(), c.presets.end(), c.preset) == c.presets.end())
+    rd.fail(ov.preset ? "--preset" : "lcm.preset",
+            "preset \"" + c.preset + "\" is unknown; available: " + join(c.presets));
+  c.params = base;
+  if (c.preset != kBasePreset) {
+    const std::string path = "presets." + c.preset;
+    apply_controller(rd, *presets->get(c.preset)->as_table(), path, c.params);
+  }
+  if (!c.method.empty()) c.params.method = method_from(c.method);
+  try {
+    safetrack::validate(c.params);
+  } catch (const std::invalid_argument& e) {
+    rd.fail(c.preset == kBasePreset ? "controller" : "presets." + c.preset, e.what());
+  }
+  if (c.obstacles.size() > c.params.max_obstacles)
+    rd.fail("obstacles", std::to_string(c.obstacles.size()) + " obstacles exceed max_obstacles = " +
+                             std::to_string(c.params.max_obstacles));
+  return c;
+}
+
+BridgeConfig load_config(const std::string& path, const Overrides& overrides) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ConfigError(path, "", "cannot read the file");
+  std::ostringstream s;
+  s << in.rdbuf();
+  if (in.bad()) throw ConfigError(path, "", "cannot read the file");
+  return parse_config(s.str(), path, overrides);
+}
+
+namespace {
+
+//! Shortest round-trip text of a double, always a TOML float ("1.0", "1e-06", "inf").
+std::string toml_float(double v) {
+  if (std::isnan(v)) return "nan";
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  std::string s(buf, r.ptr);
+  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+  return s;
+}
+
+std::string toml_string(const std::string& s) {
+  std::string out = "\"";
+  for (const unsigned char ch : s) {
+    switch (ch) {
+      case '"': out += "\\\""; break;
+      case '\\': out += "\\\\"; break;
+      case '\n': out += "\\n"; break;
+      case '\t': out += "\\t"; break;
+      case '\r': out += "\\r"; break;
+      default:
+        if (ch < 0x20 || ch == 0x7f) {
+          char u[8];
+          std::snprintf(u, sizeof u, "\\u%04x", ch);
+          out += u;
+        } else {
+          out += static_cast<char>(ch);
+        }
+    }
+  }
+  return out + "\"";
+}
+
+//! A number that may be infinite, as the readers accept it ("inf" string).
+std::string toml_limit(double v) { return std::isinf(v) && v > 0 ? "\"inf\"" : toml_float(v); }
+
+std::string toml_vec(std::initializer_list<double> v) {
+  std::string out = "[";
+  for (double x : v) out += (out.size() > 1 ? ", " : "") + toml_float(x);
+  return out + "]";
+}
+std::string toml_vec(const safetrack::Vec2& v) { return toml_vec({v.x(), v.y()}); }
+
+std::string toml_perf(const safetrack::PerformanceParams& p) {
+  return "{ rho_0 = " + toml_float(p.rho_0) + ", rho_inf = " + toml_float(p.rho_inf) +
+         ", mu = " + toml_float(p.mu) + ", delta_r = " + toml_float(p.delta_r) +
+         ", delta_l = " + toml_float(p.delta_l) + " }";
+}
+
+class Emitter {
+ public:
+  void section(const std::string& header) { out_ << (out_.tellp() > 0 ? "\n" : "") << header << "\n"; }
+  void kv(const std::string& key, const std::string& value) { out_ << key << " = " << value << "\n"; }
+  void num(const std::string& key, double v) { kv(key, toml_float(v)); }
+  void str(const std::string& key, const std::string& v) { kv(key, toml_string(v)); }
+  std::string text() const { return out_.str(); }
+
+ private:
+  std::ostringstream out_;
+};
+
+}  // namespace
+
+std::string to_toml(const BridgeConfig& c) {
+  Emitter e;
+  e.section("[scenario]");
+  e.str("name", c.scenario_name);
+  if (!c.description.empty()) e.str("description", c.description);
+  e.num("t0", c.t0);
+  e.num("t_final", c.t_final);
+  e.num("dt", c.dt);
+
+  e.section("[reference]");
+  e.str("type", c.reference_type);
+  std::visit(
+      [&](const auto& r) {
+        using T = std::decay_t<decltype(r)>;
+        if constexpr (std::is_same_v<T, safetrack::Sinusoid>) {
+          e.num("vx", r.vx);
+          e.num("amplitude", r.amplitude);
+          e.num("omega", r.omega);
+          e.num("x0", r.x0);
+          e.num("y0", r.y0);
+        } else if constexpr (std::is_same_v<T, safetrack::Line>) {
+          e.kv("start", toml_vec(r.start));
+          e.kv("velocity", toml_vec(r.velocity));
+        } else if constexpr (std::is_same_v<T, safetrack::Circle>) {
+          e.kv("center", toml_vec(r.center));
+          e.num("radius", r.radius);
+          e.num("omega", r.omega);
+          e.num("phase", r.phase);
+        } else if constexpr (std::is_same_v<T, safetrack::Lemniscate>) {
+          e.kv("center", toml_vec(r.center));
+          e.num("a", r.a);
+          e.num("omega", r.omega);
+        } else {
+          std::string times = "[", pos = "[", vel = "[";
+          for (double t : r.times()) times += (times.size() > 1 ? ", " : "") + toml_float(t);
+          for (const auto& p : r.positions()) pos += (pos.size() > 1 ? ", " : "") + toml_vec(p);
+          for (const auto& v : r.velocities()) vel += (vel.size() > 1 ? ", " : "") + toml_vec(v);
+          e.kv("times", times + "]");
+          e.kv("positions", pos + "]");
+          e.kv("velocities", vel + "]");
+        }
+      },
+      c.reference.variant());
+
+  e.section("[robot]");
+  if (!c.robot_name.empty()) e.str("name", c.robot_name);
+  if (c.initial_pose)
+    e.kv("initial_pose", toml_vec({(*c.initial_pose)[0], (*c.initial_pose)[1], (*c.initial_pose)[2]}));
+  if (c.wheel_type != WheelType::none) {
+    e.section("[robot.wheels]");
+    e.str("type", name(c.wheel_type));
+  }
+  if (c.wheel_type == WheelType::mecanum) {
+    e.num("lx", c.mecanum.lx);
+    e.num("ly", c.mecanum.ly);
+    e.num("radius", c.mecanum.radius);
+    e.kv("max_wheel_speed", toml_limit(c.mecanum.max_wheel_speed));
+  } else if (c.wheel_type == WheelType::differential) {
+    e.num("track_width", c.differential.track_width);
+    e.num("radius", c.differential.radius);
+    e.kv("max_wheel_speed", toml_limit(c.differential.max_wheel_speed));
+  }
+
+  for (const auto& o : c.obstacles) {
+    e.section("[[obstacles]]");
+    if (!o.name.empty()) e.str("name", o.name);
+    e.kv("position", toml_vec(o.obstacle.position));
+    e.kv("velocity", toml_vec(o.obstacle.velocity));
+    e.num("radius", o.obstacle.radius);
+    e.num("margin", o.obstacle.margin);
+    e.num("beta", o.obstacle.beta);
+  }
+
+  const safetrack::ControllerParams& p = c.params;
+  e.section("[controller]");
+  e.kv("perf_1", toml_perf(p.perf_1));
+  e.kv("perf_2", toml_perf(p.perf_2));
+  e.num("kappa_1", p.kappa_1);
+  e.num("kappa_2", p.kappa_2);
+  e.num("l_1", p.l_1);
+  e.num("l_2", p.l_2);
+  e.num("iota", p.iota);
+  e.str("tau_combination", p.tau_combination == safetrack::TauCombination::sum ? "sum" : "max");
+  e.kv("tau_scale", toml_vec({p.tau_scale[0], p.tau_scale[1], p.tau_scale[2], p.tau_scale[3]}));
+  e.num("tau_max", p.tau_max);
+  e.num("alpha", p.alpha);
+  e.str("surge_law", p.surge_law == safetrack::SurgeLaw::exact ? "exact" : "previous_u");
+  e.str("method", method_name(p.method));
+  e.kv("u_max", toml_limit(p.u_max));
+  e.kv("w_max", toml_limit(p.w_max));
+  e.num("e1_min", p.e1_min);
+  e.num("cos_e2_min", p.cos_e2_min);
+  e.num("q_max", p.q_max);
+  e.kv("max_obstacles", std::to_string(p.max_obstacles));
+
+  e.section("[lcm]");
+  e.str("url", c.url);
+  e.str("robot_body", c.robot_body);
+  std::string tracked = "[";
+  for (const auto& o : c.obstacles)
+    if (o.tracked) tracked += (tracked.size() > 1 ? ", " : "") + toml_string(o.name);
+  e.kv("tracked_obstacles", tracked + "]");
+  e.str("mode", name(c.mode));
+  e.num("rate_hz", c.rate_hz);
+  e.num("watchdog_timeout", c.watchdog_timeout);
+  e.str("preset", kBasePreset);  // the selected preset is merged into [controller] above
+  e.str("method", c.method);
+  e.str("reference_source", name(c.reference_source));
+  e.num("reference_timeout", c.reference_timeout);
+  e.str("restart", name(c.restart));
+  e.str("after_t_final", name(c.after_t_final));
+  e.num("velocity_time_constant", c.velocity_time_constant);
+  e.num("obstacle_timeout", c.obstacle_timeout);
+  e.num("quaternion_tolerance", c.quaternion_tolerance);
+  e.kv("max_bodies", std::to_string(c.max_bodies));
+  e.section("[lcm.channels]");
+  e.str("mocap_frame", c.channels.mocap_frame);
+  e.str("mocap_pose", c.channels.mocap_pose);
+  e.str("obstacles", c.channels.obstacles);
+  e.str("reference", c.channels.reference);
+  e.str("command", c.channels.command);
+  e.str("status", c.channels.status);
+
+  return "# Effective safetrack-bridge configuration, from " + c.source + " (preset \"" + c.preset +
+         "\"" + (c.method.empty() ? "" : ", method \"" + c.method + "\"") +
+         " merged into [controller])\n\n" + e.text();
+}
+
+}  // namespace safetrack_bridge

@@ -1,0 +1,165 @@
+#pragma once
+//! \file bridge_config.hpp
+//! Configuration of safetrack-bridge: one scenario TOML file (the schema of
+//! python/safetrack/data/*.toml, documented in paper.toml) plus the bridge's own reserved
+//! [lcm] table, and command-line overrides.
+//!
+//! The bridge reads [scenario] (t0, t_final, dt), [reference], [robot] (name = the robot's mocap
+//! rigid body; wheels: without [robot.wheels] the commands carry the body u, w only), [[obstacles]], [controller] and [presets.<name>]; robot.initial_pose is
+//! checked but not used (the pose comes from motion capture). Its own settings are in [lcm]:
+//!
+//!   [lcm]
+//!   url                = ""          LCM provider URL ("" = LCM's default / $LCM_DEFAULT_URL)
+//!   robot_body         = robot.name, else "robot"   mocap rigid-body name of the robot
+//!   tracked_obstacles  = []          names of [[obstacles]] whose centre comes from the mocap
+//!                                    body of that name (their velocity is estimated; the file's
+//!                                    position/velocity are not used); the others are fixed
+//!   mode               = "on_pose"   a control step per new robot pose, or "fixed_rate"
+//!   rate_hz            = 1 / scenario.dt   fixed-rate step rate, and the rate of the zero
+//!                                    commands published while not controlling
+//!   watchdog_timeout   = 0.05        [s] no valid robot pose for longer -> zero commands
+//!   preset             = "paper"     "paper" is [controller] itself, others [presets.<name>]
+//!   method             = ""          overrides the preset's method when not empty
+//!   reference_source   = "config"    [reference] of the file, or "stream" (reference_t samples)
+//!   reference_timeout  = 0.5         [s] stream only: a sample older than this -> zero command
+//!   restart            = "resume"    after a watchdog trip: "resume" (eta and the funnel
+//!                                    clock continue) or "reset" (controller.reset at the first
+//!                                    pose back, funnels restart from rho_0)
+//!   after_t_final      = "stop"      past scenario.t_final: "stop" (zero commands) or "continue"
+//!   velocity_time_constant = 0.1     [s] low-pass of the tracked obstacles' velocity estimate
+//!   obstacle_timeout   = 0.5         [s] a tracked obstacle not seen for longer is "stale"
+//!   quaternion_tolerance = 1e-3      reject a pose with | |q| - 1 | above this
+//!   max_bodies         = 64          capacity of a mocap frame (more bodies: decode error)
+//!   [lcm.channels]     mocap_frame = "MOCAP", mocap_pose = "MOCAP_POSE",
+//!                      obstacles = "OBSTACLES", reference = "REFERENCE",
+//!                      command = "WHEEL_COMMAND", status = "CONTROLLER_STATUS"
+//!                      ("" disables a subscription; command and status are required)
+//!
+//! Unknown keys are errors; every error (ConfigError) names the file and the full key path.
+
+#include <cstdint>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "safetrack/controller.hpp"
+#include "safetrack/obstacle.hpp"
+#include "safetrack/params.hpp"
+#include "safetrack/trajectory.hpp"
+#include "safetrack/wheels.hpp"
+
+namespace safetrack_bridge {
+
+//! A bad configuration; what() is "<file>: <key path>: <message>".
+class ConfigError : public std::runtime_error {
+ public:
+  ConfigError(const std::string& source, const std::string& key, const std::string& message)
+      : std::runtime_error(source + ": " + (key.empty() ? "" : key + ": ") + message),
+        key_(key) {}
+  const std::string& key() const noexcept { return key_; }
+
+ private:
+  std::string key_;
+};
+
+enum class Mode { on_pose, fixed_rate };
+enum class ReferenceSource { config, stream };
+enum class Restart { resume, reset };
+enum class AfterFinal { stop, continue_ };
+//! none: no [robot.wheels]; the commands carry the body (u, w) only (nwheels = 0).
+enum class WheelType { none, mecanum, differential };
+
+const char* name(Mode m) noexcept;
+const char* name(ReferenceSource s) noexcept;
+const char* name(Restart r) noexcept;
+const char* name(AfterFinal a) noexcept;
+const char* name(WheelType w) noexcept;
+
+struct Channels {
+  std::string mocap_frame = "MOCAP";        //!< safetrack.mocap_frame_t
+  std::string mocap_pose = "MOCAP_POSE";    //!< safetrack.mocap_pose_t (one body per message)
+  std::string obstacles = "OBSTACLES";      //!< safetrack.obstacle_set_t (untracked obstacles)
+  std::string reference = "REFERENCE";      //!< safetrack.reference_t (reference_source=stream)
+  std::string command = "WHEEL_COMMAND";    //!< published safetrack.wheel_command_t
+  std::string status = "CONTROLLER_STATUS"; //!< published safetrack.controller_status_t
+};
+
+struct ObstacleConfig {
+  std::string name;             //!< "" when the file gives none
+  safetrack::Obstacle obstacle; //!< centre at t = 0 and velocity (fixed obstacles), geometry
+  bool tracked = false;         //!< centre from the mocap body `name`
+};
+
+struct BridgeConfig {
+  std::string source;  //!< the file read
+
+  // [scenario]
+  std::string scenario_name;
+  std::string description;
+  double t0 = 0.0;
+  double t_final = 0.0;
+  double dt = 0.0;
+
+  // [reference]
+  safetrack::Trajectory reference;
+  std::string reference_type;  //!< sinusoid | line | circle | lemniscate | sampled
+
+  // [robot]
+  std::string robot_name;                  //!< robot.name as given ("" when absent)
+  std::optional<std::array<double, 3>> initial_pose;
+  WheelType wheel_type = WheelType::none;
+  safetrack::MecanumWheels mecanum;
+  safetrack::DifferentialWheels differential;
+
+  std::vector<ObstacleConfig> obstacles;
+
+  // [controller] + [presets.<preset>] + method override: the effective parameters.
+  std::vector<std::string> presets;  //!< every preset of the file, "paper" first
+  safetrack::ControllerParams params;
+
+  // [lcm]
+  std::string url;
+  std::string robot_body = "robot";
+  Mode mode = Mode::on_pose;
+  double rate_hz = 100.0;
+  double watchdog_timeout = 0.05;
+  std::string preset = "paper";
+  std::string method;  //!< "" = the preset's
+  ReferenceSource reference_source = ReferenceSource::config;
+  double reference_timeout = 0.5;
+  Restart restart = Restart::resume;
+  AfterFinal after_t_final = AfterFinal::stop;
+  double velocity_time_constant = 0.1;
+  double obstacle_timeout = 0.5;
+  double quaternion_tolerance = 1e-3;
+  int max_bodies = 64;
+  Channels channels;
+
+  std::size_t wheel_count() const {
+    return wheel_type == WheelType::mecanum ? 4 : wheel_type == WheelType::differential ? 2 : 0;
+  }
+  std::size_t tracked_count() const;
+};
+
+//! Command-line overrides (applied after the file; same validation).
+struct Overrides {
+  std::optional<std::string> lcm_url;
+  std::optional<std::string> preset;
+  std::optional<std::string> method;
+  std::optional<std::string> mode;
+  std::optional<double> rate_hz;
+  std::optional<double> watchdog_timeout;
+};
+
+//! Parse TOML text; `source` names it in error messages. Throws ConfigError.
+BridgeConfig parse_config(std::string_view text, const std::string& source,
+                          const Overrides& overrides = {});
+//! Read and parse a file. Throws ConfigError (also for an unreadable file).
+BridgeConfig load_config(const std::string& path, const Overrides& overrides = {});
+//! The effective configuration as TOML (loadable again by parse_config and by
+//! safetrack.scenarios; the selected preset is merged into [controller]).
+std::string to_toml(const BridgeConfig& config);
+
+}  // namespace safetrack_bridge

@@ -1,0 +1,163 @@
+#pragma once
+// Shared helpers of safetrack_bridge_tests: encoders built on the lcm-gen'd types, a fake
+// transport with a settable clock, and scenario TOML text.
+
+#include <doctest/doctest.h>
+
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "bridge_config.hpp"
+#include "bridge_core.hpp"
+#include "safetrack/controller_status_t.hpp"
+#include "safetrack/mocap_frame_t.hpp"
+#include "safetrack/mocap_pose_t.hpp"
+#include "safetrack/obstacle_set_t.hpp"
+#include "safetrack/reference_t.hpp"
+#include "safetrack/wheel_command_t.hpp"
+
+namespace bt {
+
+namespace sb = safetrack_bridge;
+
+template <class T>
+std::vector<std::uint8_t> encode(const T& m) {
+  std::vector<std::uint8_t> b(static_cast<std::size_t>(m.getEncodedSize()));
+  const int n = m.encode(b.data(), 0, static_cast<int>(b.size()));
+  b.resize(static_cast<std::size_t>(n < 0 ? 0 : n));
+  return b;
+}
+
+inline safetrack::mocap_pose_t body(const std::string& name, std::int64_t utime, double x, double y,
+                                    double yaw, bool valid = true) {
+  safetrack::mocap_pose_t p;
+  p.utime = utime;
+  p.seq = utime / 1000;
+  p.body = name;
+  p.position[0] = x;
+  p.position[1] = y;
+  p.position[2] = 0.05;
+  p.orientation[0] = std::cos(0.5 * yaw);
+  p.orientation[1] = 0.0;
+  p.orientation[2] = 0.0;
+  p.orientation[3] = std::sin(0.5 * yaw);
+  p.valid = valid;
+  return p;
+}
+
+inline safetrack::mocap_frame_t frame(std::int64_t utime, std::vector<safetrack::mocap_pose_t> bodies) {
+  safetrack::mocap_frame_t f;
+  f.utime = utime;
+  f.seq = utime / 1000;
+  f.nbodies = static_cast<std::int32_t>(bodies.size());
+  f.bodies = std::move(bodies);
+  return f;
+}
+
+//! Captures the last command and status (into fixed buffers: no allocation) and counts them.
+class FakeTransport : public sb::Transport {
+ public:
+  sb::Clock::time_point clock{std::chrono::seconds(1000)};
+  std::int64_t wall = 0;
+  bool keep_logs = true;
+  std::vector<std::string> logs;
+  int commands = 0, statuses = 0;
+
+  void publish(const std::string& channel, const std::uint8_t* data, std::size_t size) noexcept override {
+    if (channel == "WHEEL_COMMAND") {
+      std::memcpy(cmd_.data(), data, size);
+      cmd_len_ = size;
+      ++commands;
+    } else if (channel == "CONTROLLER_STATUS") {
+      std::memcpy(status_.data(), data, size);
+      status_len_ = size;
+      ++statuses;
+    }
+  }
+  sb::Clock::time_point now() noexcept override { return clock; }
+  std::int64_t wall_us() noexcept override { return wall; }
+  void log(const char* line) noexcept override {
+    if (keep_logs) logs.emplace_back(line);
+  }
+
+  safetrack::wheel_command_t command() const {
+    safetrack::wheel_command_t m;
+    REQUIRE(m.decode(cmd_.data(), 0, static_cast<int>(cmd_len_)) == static_cast<int>(cmd_len_));
+    return m;
+  }
+  safetrack::controller_status_t status() const {
+    safetrack::controller_status_t m;
+    REQUIRE(m.decode(status_.data(), 0, static_cast<int>(status_len_)) == static_cast<int>(status_len_));
+    return m;
+  }
+  bool logged(const std::string& needle) const {
+    for (const auto& l : logs)
+      if (l.find(needle) != std::string::npos) return true;
+    return false;
+  }
+
+ private:
+  std::array<std::uint8_t, 1 << 16> cmd_{}, status_{};
+  std::size_t cmd_len_ = 0, status_len_ = 0;
+};
+
+//! The experiment scenario (line reference, one static obstacle, mecanum wheels) with `lcm`
+//! appended to its [lcm] table and `extra` appended to the document.
+inline std::string scenario_toml(const std::string& lcm = "", const std::string& extra = "") {
+  return R"(
+[scenario]
+name = "test"
+t0 = 0.0
+t_final = 45.0
+dt = 0.01
+
+[reference]
+type = "line"
+start = [0.4, -0.2]
+velocity = [0.0, 0.08]
+
+[robot]
+name = "robot"
+initial_pose = [0.0, -0.5, 1.5707963267948966]
+
+[robot.wheels]
+type = "mecanum"
+lx = 0.1
+ly = 0.1
+radius = 0.04
+max_wheel_speed = 25.0
+
+[[obstacles]]
+name = "post"
+position = [0.5, 1.2]
+radius = 0.12
+margin = 0.18
+beta = 0.0056
+
+[controller]
+perf_1 = { rho_0 = 0.5, rho_inf = 0.05, mu = 0.2, delta_r = 0.6, delta_l = 0.2 }
+perf_2 = { rho_0 = 1.0, rho_inf = 0.1, mu = 0.2, delta_r = 0.6, delta_l = 0.6 }
+tau_scale = [0.25, 0.0, 1.0, 1.0]
+iota = 12.0
+tau_max = 2.0
+u_max = 0.4
+w_max = 2.0
+
+[presets.slow]
+perf_1 = { mu = 0.1 }
+u_max = 0.2
+)" + extra + "\n[lcm]\n" + lcm + "\n";
+}
+
+inline sb::BridgeConfig config(const std::string& lcm = "", const std::string& extra = "") {
+  return sb::parse_config(scenario_toml(lcm, extra), "test.toml");
+}
+
+//! utime [us] of sample k at 100 Hz, from an arbitrary mocap epoch.
+inline std::int64_t utime_at(int k) { return 1'700'000'000'000'000LL + 10'000LL * k; }
+
+}  // namespace bt

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from . import _core
+from . import _core, cli_lcm
 from .metrics import json_float, run_metrics
 from .scenarios import METHOD_NAMES, SCENARIOS, Scenario, closest_approaches, get_scenario
 
@@ -110,6 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="skip the PNG figures")
     rep.add_argument("--no-progress", dest="progress", action="store_false",
                      help="no progress bar on stderr")
+    cli_lcm.register(sub)  # arena, hil, plot-log (LCM)
     return parser
 
 
@@ -323,7 +324,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # argparse: --help/--version (0) or a usage error (2)
         code = exc.code
         return code if isinstance(code, int) else (0 if code is None else 2)
-    commands = {"simulate": cmd_simulate, "reproduce": cmd_reproduce}
+    commands = {"simulate": cmd_simulate, "reproduce": cmd_reproduce, **cli_lcm.COMMANDS}
     try:
         return commands[args.command](args)
     except ValueError as exc:

@@ -134,26 +134,30 @@ def plot_trajectory(
     return _save(fig, path)
 
 
-def plot_errors(result: Any, path: PathLike) -> Path:
-    """e1 and e2 with their flexible bands (solid) and inflexible bounds of eq. (3) (dashed)."""
+def _plot_error_band(ax: Any, result: Any, i: int, unit: str, colour: str) -> None:
+    """Error e_i with its flexible band (solid red) and inflexible bounds of eq. (3) (dashed)."""
     t = np.asarray(result.t, dtype=float)
     s = _stride(t.size)
     td = _down(t, s)
+    ax.plot(td, _down(getattr(result, f"e{i}"), s), color=colour, lw=1.2, label=f"$e_{i}$")
+    ax.plot(td, _down(getattr(result, f"e{i}_upper"), s), color="tab:red", lw=1.0,
+            label=rf"flexible $\bar e_{{{i}r}}, -\bar e_{{{i}l}}$")
+    ax.plot(td, _down(getattr(result, f"e{i}_lower"), s), color="tab:red", lw=1.0)
+    ax.plot(td, _down(getattr(result, f"e{i}_upper_inflexible"), s), color="tab:gray",
+            lw=0.9, ls="--", label=f"inflexible $e_{{{i}r}}, -e_{{{i}l}}$")
+    ax.plot(td, _down(getattr(result, f"e{i}_lower_inflexible"), s), color="tab:gray",
+            lw=0.9, ls="--")
+    _mark_failure(ax, result)
+    ax.set_ylabel(f"$e_{i}$ [{unit}]")
+    ax.grid(True, lw=0.3)
+    ax.legend(fontsize=7, loc="upper right")
+
+
+def plot_errors(result: Any, path: PathLike) -> Path:
+    """e1 and e2 with their flexible bands (solid) and inflexible bounds of eq. (3) (dashed)."""
     fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
     for ax, i, unit in zip(axes, (1, 2), ("m", "rad")):
-        ax.plot(td, _down(getattr(result, f"e{i}"), s), color="tab:blue", lw=1.2,
-                label=f"$e_{i}$")
-        ax.plot(td, _down(getattr(result, f"e{i}_upper"), s), color="tab:red", lw=1.0,
-                label=rf"flexible $\bar e_{{{i}r}}, -\bar e_{{{i}l}}$")
-        ax.plot(td, _down(getattr(result, f"e{i}_lower"), s), color="tab:red", lw=1.0)
-        ax.plot(td, _down(getattr(result, f"e{i}_upper_inflexible"), s), color="tab:gray",
-                lw=0.9, ls="--", label=f"inflexible $e_{{{i}r}}, -e_{{{i}l}}$")
-        ax.plot(td, _down(getattr(result, f"e{i}_lower_inflexible"), s), color="tab:gray",
-                lw=0.9, ls="--")
-        _mark_failure(ax, result)
-        ax.set_ylabel(f"$e_{i}$ [{unit}]")
-        ax.grid(True, lw=0.3)
-        ax.legend(fontsize=7, loc="upper right")
+        _plot_error_band(ax, result, i, unit, "tab:blue")
     axes[-1].set_xlabel("t [s]")
     fig.suptitle("Tracking errors and performance bounds")
     fig.tight_layout()
@@ -387,22 +391,7 @@ def plot_fig2_errors(runs: dict[str, Any], path: PathLike, title: str = "") -> P
             if result is None:
                 _not_run(ax, method)
                 continue
-            t = np.asarray(result.t, dtype=float)
-            s = _stride(t.size)
-            td = _down(t, s)
-            ax.plot(td, _down(getattr(result, f"e{i}"), s), color=_method_colour(method), lw=1.2,
-                    label=f"$e_{i}$")
-            ax.plot(td, _down(getattr(result, f"e{i}_upper"), s), color="tab:red", lw=1.0,
-                    label=rf"flexible $\bar e_{{{i}r}}, -\bar e_{{{i}l}}$")
-            ax.plot(td, _down(getattr(result, f"e{i}_lower"), s), color="tab:red", lw=1.0)
-            ax.plot(td, _down(getattr(result, f"e{i}_upper_inflexible"), s), color="tab:gray",
-                    lw=0.9, ls="--", label=f"inflexible $e_{{{i}r}}, -e_{{{i}l}}$")
-            ax.plot(td, _down(getattr(result, f"e{i}_lower_inflexible"), s), color="tab:gray",
-                    lw=0.9, ls="--")
-            _mark_failure(ax, result)
-            ax.set_ylabel(f"$e_{i}$ [{unit}]")
-            ax.grid(True, lw=0.3)
-            ax.legend(fontsize=7, loc="upper right")
+            _plot_error_band(ax, result, i, unit, _method_colour(method))
             letter = "abcd"[2 * row + col]
             ax.set_title(f"({letter}) $e_{i}$, {_method_label(method)}: {_outcome(result)}",
                          fontsize=8)

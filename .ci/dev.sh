@@ -5,6 +5,12 @@
 #   bash .ci/dev.sh run     # setup + safetrack reproduce (the paper scenario) into out/paper
 #   bash .ci/dev.sh test    # setup + C++ tests + install/consumer check + ruff + pytest
 #   bash .ci/dev.sh bench   # setup + C++ and Python benchmarks
+#   bash .ci/dev.sh sanitize  # C++ tests under ASan + UBSan (clang-14; installs it if missing)
+#   bash .ci/dev.sh fuzz [S]  # the libFuzzer harnesses of tests/fuzz, S seconds each (default 300)
+#
+# `test` also runs `sanitize` and each fuzz harness for FUZZ_SECONDS (default 20) when clang-14
+# is present or can be installed (root / sudo on a dpkg system; CI is root); otherwise it says
+# so and skips them (SAFETRACK_SKIP_SANITIZE=1 skips them on purpose).
 #
 # Environment: CI=true raises the randomized test count to 1e6;
 # SAFETRACK_TEST_SEED overrides the test seed; BENCH_REPETITIONS (default 3).
@@ -19,6 +25,8 @@ STAMP="$VENV/.safetrack-stamp"
 CPP_BUILD="$ROOT/build/cpp"
 PREFIX="$ROOT/build/prefix"
 CONSUMER_BUILD="$ROOT/build/consumer"
+SAN_BUILD="$ROOT/build/sanitize"
+CLANG_PACKAGES=(clang-14 libclang-rt-14-dev)
 
 log()  { printf '\n==> %s\n' "$*"; }
 info() { printf '    %s\n' "$*"; }
@@ -215,6 +223,105 @@ test_python() {
   fi
 }
 
+# ------------------------------------------------------ sanitizers, fuzzing ----
+
+# clang-14 with its sanitizer / libFuzzer runtimes, only for these steps (a plain C++ build
+# and the Python package need g++ only). Returns 1 when it is missing and cannot be installed.
+setup_clang() {
+  log "Checking clang-14 and its sanitizer runtimes (${CLANG_PACKAGES[*]})"
+  local missing=()
+  if command -v dpkg-query >/dev/null 2>&1; then
+    for p in "${CLANG_PACKAGES[@]}"; do pkg_installed "$p" || missing+=("$p"); done
+  elif ! command -v clang++-14 >/dev/null 2>&1; then
+    info "not a dpkg-based system and no clang++-14 on PATH"
+    return 1
+  fi
+  if [ "${#missing[@]}" -gt 0 ]; then
+    if [ "$(id -u)" -ne 0 ] && ! command -v sudo >/dev/null 2>&1; then
+      info "missing ${missing[*]} and no root / sudo to install them"
+      return 1
+    fi
+    info "installing: ${missing[*]}"
+    as_root env DEBIAN_FRONTEND=noninteractive apt-get update
+    as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends "${missing[@]}"
+  else
+    info "all present"
+  fi
+  command -v clang++-14 >/dev/null 2>&1
+}
+
+# One clang build for both: ASan + UBSan everywhere, libFuzzer's coverage instrumentation
+# (fuzzer-no-link) so that the harnesses of tests/fuzz link against the same objects.
+# -fno-sanitize=vptr: UBSan's vptr check reports a false positive inside LCM's lcm-cpp.hpp
+# (a cast of its subscription objects before they are fully typed; not our code, and the bridge
+# does not use those paths beyond subscribe). The allocation counter (malloc interposition) is
+# off: ASan owns malloc.
+build_sanitized() {
+  local flags="-fsanitize=address,undefined,fuzzer-no-link -fno-sanitize=vptr -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g"
+  if [ -f "$SAN_BUILD/CMakeCache.txt" ] && \
+     ! grep -q '^CMAKE_GENERATOR:INTERNAL=Ninja$' "$SAN_BUILD/CMakeCache.txt"; then
+    rm -rf "$SAN_BUILD"
+  fi
+  log "Configuring the ASan + UBSan + fuzzer build (build/sanitize, clang-14)"
+  cmake -S "$ROOT" -B "$SAN_BUILD" -G Ninja \
+    -DCMAKE_BUILD_TYPE=Release \
+    -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 \
+    -DCMAKE_CXX_FLAGS_RELEASE="-O1" \
+    -DCMAKE_CXX_FLAGS="$flags" \
+    -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" \
+    -DSAFETRACK_BUILD_TESTS=ON -DSAFETRACK_BUILD_BRIDGE=ON -DSAFETRACK_BUILD_FUZZ=ON \
+    -DSAFETRACK_BUILD_BENCHMARKS=OFF -DSAFETRACK_BRIDGE_ALLOC_COUNTER=OFF \
+    -DPython_EXECUTABLE="$PY" \
+    -DSAFETRACK_TEST_COUNT="${SANITIZE_TEST_COUNT:-10000}" \
+    -DSAFETRACK_TEST_SEED="${SAFETRACK_TEST_SEED:-1}" >/dev/null
+  log "Building (sanitized)"
+  cmake --build "$SAN_BUILD" --parallel
+}
+
+sanitizer_env() {
+  export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1"
+  export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+}
+
+run_sanitized_tests() {
+  sanitizer_env
+  log "Running the C++ tests under ASan + UBSan (ctest, build/sanitize)"
+  ctest --test-dir "$SAN_BUILD" --output-on-failure --no-tests=error
+}
+
+# Each harness for $1 seconds on a copy of its seed corpus (tests/fuzz/corpus/<harness>; new
+# inputs go to build/sanitize/corpus, never into the tree). A crash leaves crash-* there and fails.
+run_fuzzers() {
+  local seconds="$1"
+  sanitizer_env
+  local h
+  for h in fuzz_controller fuzz_wire fuzz_core; do
+    local corpus="$SAN_BUILD/corpus/$h"
+    mkdir -p "$corpus"
+    cp -n "$ROOT/tests/fuzz/corpus/$h"/* "$corpus"/ 2>/dev/null || true
+    log "Fuzzing $h for ${seconds} s"
+    (cd "$SAN_BUILD" && "$SAN_BUILD/tests/fuzz/$h" -max_total_time="$seconds" -timeout=10 \
+        -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$SAN_BUILD/$h-" "$corpus") \
+      2>"$SAN_BUILD/$h.log" || { tail -50 "$SAN_BUILD/$h.log" >&2; die "$h found a failure (log: $SAN_BUILD/$h.log)"; }
+    grep -E '^stat::number_of_executed_units|^#[0-9]+.*DONE' "$SAN_BUILD/$h.log" | sed 's/^/    /' || true
+  done
+}
+
+# In `test`: sanitizers and a short fuzz run, when clang can be had.
+test_hardening() {
+  if [ "${SAFETRACK_SKIP_SANITIZE:-}" = "1" ]; then
+    info "SAFETRACK_SKIP_SANITIZE=1: skipping the sanitizer and fuzz steps"
+    return
+  fi
+  if ! setup_clang; then
+    info "clang-14 unavailable: skipping the sanitizer and fuzz steps (CI installs it)"
+    return
+  fi
+  build_sanitized
+  run_sanitized_tests
+  run_fuzzers "${FUZZ_SECONDS:-20}"
+}
+
 # ------------------------------------------------------------- commands ----
 
 cmd_setup() { setup; log "Setup complete"; }
@@ -230,7 +337,24 @@ cmd_test() {
   test_cpp
   test_consumer
   test_python
+  test_hardening
   log "All checks passed"
+}
+
+cmd_sanitize() {
+  setup
+  setup_clang || die "clang-14 (${CLANG_PACKAGES[*]}) is needed and could not be installed"
+  build_sanitized
+  run_sanitized_tests
+  log "Sanitized tests passed"
+}
+
+cmd_fuzz() {
+  setup
+  setup_clang || die "clang-14 (${CLANG_PACKAGES[*]}) is needed and could not be installed"
+  build_sanitized
+  run_fuzzers "${1:-300}"
+  log "Fuzzing found nothing"
 }
 
 cmd_bench() {
@@ -255,7 +379,7 @@ cmd_bench() {
 }
 
 usage() {
-  echo "usage: bash .ci/dev.sh setup|run|test|bench [args...]" >&2
+  echo "usage: bash .ci/dev.sh setup|run|test|bench|sanitize|fuzz [args...]" >&2
   exit 2
 }
 
@@ -266,5 +390,7 @@ case "$cmd" in
   run)   cmd_run "$@" ;;
   test)  cmd_test "$@" ;;
   bench) cmd_bench "$@" ;;
+  sanitize) cmd_sanitize "$@" ;;
+  fuzz)  cmd_fuzz "$@" ;;
   *)     usage ;;
 esac

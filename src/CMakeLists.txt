@@ -165,3 +165,13 @@ if(DEFINED SKBUILD)
 else()
   install(TARGETS safetrack-bridge RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}")
 endif()
+
+# ---------------------------------------------------------------------------------- fuzzing ---
+# libFuzzer harnesses of the bridge and the controller (clang only; `bash .ci/dev.sh fuzz`).
+option(SAFETRACK_BUILD_FUZZ "Build the libFuzzer harnesses of tests/fuzz (clang)" OFF)
+if(SAFETRACK_BUILD_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "safetrack: SAFETRACK_BUILD_FUZZ=ON needs clang (libFuzzer), not ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  add_subdirectory("${PROJECT_SOURCE_DIR}/tests/fuzz" "${CMAKE_BINARY_DIR}/tests/fuzz")
+endif()

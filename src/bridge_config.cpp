@@ -411,7 +411,8 @@ void parse_lcm(const Reader& rd, const toml::node& node, BridgeConfig& c,
           {"url", "robot_body", "tracked_obstacles", "mode", "rate_hz", "watchdog_timeout", "preset",
            "method", "reference_source", "reference_timeout", "restart", "after_t_final",
            "velocity_time_constant", "obstacle_timeout", "quaternion_tolerance", "max_bodies",
-           "channels"});
+           "channels", "channel_prefix", "command_expiry", "time_window", "resync_after",
+           "max_speed", "jump_tolerance", "max_input_speed", "arena", "max_obstacle_size"});
   for (auto&& [k, v] : t) {
     const std::string key(k.str());
     const std::string kp = "lcm." + key;
@@ -447,6 +448,25 @@ void parse_lcm(const Reader& rd, const toml::node& node, BridgeConfig& c,
       const std::int64_t n = rd.integer(v, kp);
       if (n < 1 || n > 100000) rd.fail(kp, std::to_string(n) + " is out of range; allowed: [1, 100000]", &v);
       c.max_bodies = static_cast<int>(n);
+    } else if (key == "channel_prefix") c.channel_prefix = rd.string(v, kp);
+    else if (key == "command_expiry") c.command_expiry = rd.number(v, kp);
+    else if (key == "time_window") c.time_window = rd.number(v, kp);
+    else if (key == "resync_after") {
+      const std::int64_t n = rd.integer(v, kp);
+      if (n < 2 || n > 1000) rd.fail(kp, std::to_string(n) + " is out of range; allowed: [2, 1000]", &v);
+      c.resync_after = static_cast<int>(n);
+    } else if (key == "max_speed") c.max_speed = rd.number(v, kp);
+    else if (key == "jump_tolerance") c.jump_tolerance = rd.number(v, kp);
+    else if (key == "max_input_speed") c.max_input_speed = rd.number(v, kp);
+    else if (key == "max_obstacle_size") c.max_obstacle_size = rd.number(v, kp);
+    else if (key == "arena") {
+      const auto a = rd.vector(v, kp, 4);
+      for (int i = 0; i < 4; ++i)
+        if (!(std::abs(a[i]) <= 1e6))
+          rd.fail(kp + "[" + std::to_string(i) + "]", fmt(a[i]) + " is out of range; allowed: [-1e6, 1e6]", &v);
+      if (!(a[0] < a[1])) rd.fail(kp, "xmin = " + fmt(a[0]) + " must be < xmax = " + fmt(a[1]), &v);
+      if (!(a[2] < a[3])) rd.fail(kp, "ymin = " + fmt(a[2]) + " must be < ymax = " + fmt(a[3]), &v);
+      std::copy(a.begin(), a.end(), c.arena.begin());
     } else {  // channels
       const toml::table& ct = rd.table(v, kp);
       rd.keys(ct, kp, {"mocap_frame", "mocap_pose", "obstacles", "reference", "command", "status"});
@@ -466,17 +486,23 @@ void parse_lcm(const Reader& rd, const toml::node& node, BridgeConfig& c,
 
 //! Range checks of the [lcm] values (after the overrides).
 void check_lcm(const Reader& rd, const BridgeConfig& c) {
-  auto pos = [&](const char* key, double v) {
-    if (!(std::isfinite(v) && v > 0.0))
-      rd.fail(std::string("lcm.") + key, fmt(v) + " is out of range; allowed: (0, inf)");
+  // Closed ranges [lo, hi] (the negated test also catches nan).
+  auto range = [&](const char* key, double v, double lo, double hi) {
+    if (!(v >= lo && v <= hi))
+      rd.fail(std::string("lcm.") + key, fmt(v) + " is out of range; allowed: [" + fmt(lo) + ", " + fmt(hi) + "]");
   };
-  pos("rate_hz", c.rate_hz);
-  if (c.rate_hz > 100000.0) rd.fail("lcm.rate_hz", fmt(c.rate_hz) + " is out of range; allowed: (0, 100000]");
-  pos("watchdog_timeout", c.watchdog_timeout);
-  pos("reference_timeout", c.reference_timeout);
-  pos("obstacle_timeout", c.obstacle_timeout);
-  if (!(std::isfinite(c.velocity_time_constant) && c.velocity_time_constant >= 0.0))
-    rd.fail("lcm.velocity_time_constant", fmt(c.velocity_time_constant) + " is out of range; allowed: [0, inf)");
+  // Every timing setting is bounded: the period and timeout conversions to the steady clock's
+  // integer ticks cannot overflow, and neither the watchdog nor the expiry can be disabled.
+  range("rate_hz", c.rate_hz, 1.0, 10000.0);
+  range("watchdog_timeout", c.watchdog_timeout, 1e-3, 10.0);
+  range("command_expiry", c.command_expiry, 1e-3, 10.0);
+  range("reference_timeout", c.reference_timeout, 1e-3, 60.0);
+  range("obstacle_timeout", c.obstacle_timeout, 1e-3, 60.0);
+  range("time_window", c.time_window, 1e-3, 60.0);
+  range("velocity_time_constant", c.velocity_time_constant, 0.0, 60.0);
+  range("jump_tolerance", c.jump_tolerance, 0.0, 10.0);
+  range("max_input_speed", c.max_input_speed, 1e-3, 10000.0);
+  range("max_obstacle_size", c.max_obstacle_size, 1e-3, 1e4);
   if (!(c.quaternion_tolerance > 0.0 && c.quaternion_tolerance < 1.0))
     rd.fail("lcm.quaternion_tolerance", fmt(c.quaternion_tolerance) + " is out of range; allowed: (0, 1)");
   if (c.robot_body.empty()) rd.fail("lcm.robot_body", "must not be empty");
@@ -593,6 +619,14 @@ BridgeConfig parse_config(std::string_view text, const std::string& source, cons
   }
   if (ov.rate_hz) c.rate_hz = *ov.rate_hz;
   if (ov.watchdog_timeout) c.watchdog_timeout = *ov.watchdog_timeout;
+  if (ov.channel_prefix) c.channel_prefix = *ov.channel_prefix;
+  if (ov.time_window) c.time_window = *ov.time_window;
+  if (!c.channel_prefix.empty())
+    for (std::string* ch : {&c.channels.mocap_frame, &c.channels.mocap_pose, &c.channels.obstacles,
+                            &c.channels.reference, &c.channels.command, &c.channels.status})
+      if (!ch->empty()) *ch = c.channel_prefix + *ch;
+  // Defaults derived from other settings (0 = not given).
+  if (c.command_expiry == 0.0 && std::isfinite(c.rate_hz) && c.rate_hz > 0.0) c.command_expiry = 3.0 / c.rate_hz;
   check_lcm(rd, c);
 
   // Effective controller parameters: [controller], then the preset, then the method.
@@ -605,6 +639,9 @@ BridgeConfig parse_config(std::string_view text, const std::string& source, cons
     apply_controller(rd, *presets->get(c.preset)->as_table(), path, c.params);
   }
   if (!c.method.empty()) c.params.method = method_from(c.method);
+  if (c.max_speed == 0.0) c.max_speed = std::isfinite(c.params.u_max) ? std::max(2.0 * c.params.u_max, 0.1) : 5.0;
+  if (!(c.max_speed >= 1e-3 && c.max_speed <= 1000.0))
+    rd.fail("lcm.max_speed", fmt(c.max_speed) + " is out of range; allowed: [0.001, 1000]");
   try {
     safetrack::validate(c.params);
   } catch (const std::invalid_argument& e) {
@@ -805,6 +842,15 @@ std::string to_toml(const BridgeConfig& c) {
   e.num("obstacle_timeout", c.obstacle_timeout);
   e.num("quaternion_tolerance", c.quaternion_tolerance);
   e.kv("max_bodies", std::to_string(c.max_bodies));
+  e.str("channel_prefix", "");  // already applied to the channel names below
+  e.num("command_expiry", c.command_expiry);
+  e.num("time_window", c.time_window);
+  e.kv("resync_after", std::to_string(c.resync_after));
+  e.num("max_speed", c.max_speed);
+  e.num("jump_tolerance", c.jump_tolerance);
+  e.num("max_input_speed", c.max_input_speed);
+  e.kv("arena", toml_vec({c.arena[0], c.arena[1], c.arena[2], c.arena[3]}));
+  e.num("max_obstacle_size", c.max_obstacle_size);
   e.section("[lcm.channels]");
   e.str("mocap_frame", c.channels.mocap_frame);
   e.str("mocap_pose", c.channels.mocap_pose);

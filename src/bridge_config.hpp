@@ -30,6 +30,25 @@
 //!   obstacle_timeout   = 0.5         [s] a tracked obstacle not seen for longer is "stale"
 //!   quaternion_tolerance = 1e-3      reject a pose with | |q| - 1 | above this
 //!   max_bodies         = 64          capacity of a mocap frame (more bodies: decode error)
+//!   channel_prefix     = ""          prepended to every channel name (one prefix per robot on a
+//!                                    shared network, e.g. "R1_": R1_MOCAP, R1_WHEEL_COMMAND, ...)
+//!   command_expiry     = 3 / rate_hz [s] wheel_command_t.valid_for_us: the robot must stop on
+//!                                    its own when no newer command arrives within it
+//!   time_window        = 0.2         [s] accept an input's utime only within this of the last
+//!                                    accepted utime advanced by the bridge's steady clock
+//!   resync_after       = 4           consecutive, mutually consistent rejected inputs after
+//!                                    which the bridge adopts their time base / position (a
+//!                                    mocap restart, a clock step, a robot carried elsewhere)
+//!   max_speed          = 2 u_max, else 5   [m/s] robot poses jumping faster are rejected
+//!   jump_tolerance     = 0.05        [m] added to max_speed x dt (mocap noise)
+//!   max_input_speed    = 10          [m/s] bound on obstacle / reference velocities and jumps
+//!   arena              = [-100, 100, -100, 100]   [m] xmin, xmax, ymin, ymax: positions
+//!                                    (robot, obstacles, reference) outside are rejected
+//!   max_obstacle_size  = 10          [m] bound on a streamed obstacle's radius and margin
+//!
+//! Ranges: rate_hz [1, 10000], watchdog_timeout [0.001, 10], command_expiry [0.001, 10],
+//! reference_timeout and obstacle_timeout [0.001, 60], time_window [0.001, 60], resync_after
+//! [2, 1000]; a value outside is a ConfigError naming the key, the value and the range.
 //!   [lcm.channels]     mocap_frame = "MOCAP", mocap_pose = "MOCAP_POSE",
 //!                      obstacles = "OBSTACLES", reference = "REFERENCE",
 //!                      command = "WHEEL_COMMAND", status = "CONTROLLER_STATUS"
@@ -37,6 +56,7 @@
 //!
 //! Unknown keys are errors; every error (ConfigError) names the file and the full key path.
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <stdexcept>
@@ -135,6 +155,15 @@ struct BridgeConfig {
   double obstacle_timeout = 0.5;
   double quaternion_tolerance = 1e-3;
   int max_bodies = 64;
+  std::string channel_prefix;     //!< already applied to `channels`
+  double command_expiry = 0.0;    //!< [s]; 0 in the file = 3 / rate_hz (resolved by parse_config)
+  double time_window = 0.2;       //!< [s]
+  int resync_after = 4;
+  double max_speed = 0.0;         //!< [m/s]; 0 in the file = 2 u_max, else 5 (resolved)
+  double jump_tolerance = 0.05;   //!< [m]
+  double max_input_speed = 10.0;  //!< [m/s]
+  std::array<double, 4> arena{{-100.0, 100.0, -100.0, 100.0}};  //!< xmin, xmax, ymin, ymax [m]
+  double max_obstacle_size = 10.0;  //!< [m]
   Channels channels;
 
   std::size_t wheel_count() const {
@@ -151,6 +180,8 @@ struct Overrides {
   std::optional<std::string> mode;
   std::optional<double> rate_hz;
   std::optional<double> watchdog_timeout;
+  std::optional<std::string> channel_prefix;
+  std::optional<double> time_window;
 };
 
 //! Parse TOML text; `source` names it in error messages. Throws ConfigError.

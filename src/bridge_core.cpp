@@ -24,9 +24,10 @@ bool finite(const double* v, int n) noexcept {
     if (!std::isfinite(v[i])) return false;
   return true;
 }
-std::int64_t to_us(Clock::duration d) noexcept {
-  return std::chrono::duration_cast<std::chrono::microseconds>(d).count();
-}
+std::int64_t to_us(Clock::duration d) noexcept { return steady_us(d, false); }
+//! Bound on an obstacle's constant-velocity extrapolation interval [s] (the largest timeout).
+constexpr double kMaxExtrapolation = 60.0;
+std::int64_t seconds_to_us(double s) noexcept { return static_cast<std::int64_t>(std::llround(s * 1e6)); }
 }  // namespace
 
 bool quaternion_yaw(const double q[4], double& yaw) noexcept {
@@ -55,7 +56,7 @@ void VelocityFilter::update(std::int64_t utime, const safetrack::Vec2& p) noexce
   if (n_ == 0) {
     v_.setZero();
   } else {
-    const double dt = static_cast<double>(utime - utime_) * 1e-6;
+    const double dt = static_cast<double>(sat_sub(utime, utime_)) * 1e-6;
     if (dt > 0.0) {
       const safetrack::Vec2 d = (p - p_) / dt;
       if (n_ == 1 || tau_ <= 0.0) {
@@ -84,19 +85,25 @@ BridgeCore::BridgeCore(const BridgeConfig& config, Transport& transport)
       controller_(config.params),
       period_(std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / config.rate_hz))),
       watchdog_(std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(config.watchdog_timeout))),
-      reference_timeout_us_(static_cast<std::int64_t>(std::llround(config.reference_timeout * 1e6))),
-      obstacle_timeout_us_(static_cast<std::int64_t>(std::llround(config.obstacle_timeout * 1e6))),
+      reference_timeout_us_(seconds_to_us(config.reference_timeout)),
+      obstacle_timeout_us_(seconds_to_us(config.obstacle_timeout)),
+      command_expiry_us_(seconds_to_us(config.command_expiry)),
       hash_frame_(safetrack::mocap_frame_t::getHash()),
       hash_pose_(safetrack::mocap_pose_t::getHash()),
       hash_obstacles_(safetrack::obstacle_set_t::getHash()),
       hash_reference_(safetrack::reference_t::getHash()) {
   if (period_ <= Clock::duration::zero()) period_ = Clock::duration(1);
+  robot_gate_.window_us = input_gate_.window_us = std::max<std::int64_t>(1, seconds_to_us(config.time_window));
+  robot_gate_.resync_after = input_gate_.resync_after = std::max(2, config.resync_after);
+  robot_gate_.jump_tolerance = input_gate_.jump_tolerance = config.jump_tolerance;
+  robot_gate_.max_speed = config.max_speed;
+  input_gate_.max_speed = config.max_input_speed;
   const std::size_t cap = config.params.max_obstacles;
   bodies_.resize(static_cast<std::size_t>(config.max_bodies));
   set_scratch_.resize(cap > config.obstacles.size() ? cap - config.obstacles.size() : 0);
   for (std::size_t i = 0; i < config.obstacles.size(); ++i)
     if (config.obstacles[i].tracked)
-      tracked_.push_back(Tracked{i, config.obstacles[i].name, VelocityFilter(config.velocity_time_constant)});
+      tracked_.push_back(Tracked{i, config.obstacles[i].name, VelocityFilter(config.velocity_time_constant), InputGate()});
   stream_obstacles_.reserve(set_scratch_.size());
   obstacles_.reserve(cap);
 
@@ -132,7 +139,31 @@ void BridgeCore::start(Clock::time_point now) noexcept {
 }
 
 double BridgeCore::controller_time(std::int64_t utime) const noexcept {
-  return config_.t0 + static_cast<double>(utime - utime0_) * 1e-6;
+  return config_.t0 + static_cast<double>(sat_sub(utime, utime0_)) * 1e-6;
+}
+
+bool BridgeCore::in_arena(double x, double y) const noexcept {
+  const auto& a = config_.arena;
+  return x >= a[0] && x <= a[1] && y >= a[2] && y <= a[3];
+}
+
+bool BridgeCore::multiple_sources() const noexcept {
+  return pose_sources_.flagged() || set_sources_.flagged() || reference_sources_.flagged();
+}
+
+bool BridgeCore::gate_passed(InputGate::Verdict v, std::int64_t& old_counter, const char* what) noexcept {
+  switch (v) {
+    case InputGate::Verdict::accept: return true;
+    case InputGate::Verdict::old: ++old_counter; return false;
+    case InputGate::Verdict::window: ++counters_.time_rejected; return false;
+    case InputGate::Verdict::jump: ++counters_.implausible; return false;
+    case InputGate::Verdict::resync:
+      ++counters_.resyncs;
+      logf("%s: %d consistent samples outside the time window / speed bound: adopted", what,
+           config_.resync_after);
+      return true;
+  }
+  return false;
 }
 
 // ----------------------------------------------------------------------------- inputs ---
@@ -148,9 +179,9 @@ void BridgeCore::on_mocap_frame(const void* data, std::size_t size, Clock::time_
   // Obstacles first, so that the robot's step sees the obstacles of the same frame.
   const std::string_view robot(config_.robot_body);
   for (int i = 0; i < n; ++i)
-    if (bodies_[i].body != robot) on_body(bodies_[i], utime, received);
+    if (bodies_[i].body != robot) on_body(bodies_[i], utime, seq, PoseSource::mocap_frame, received);
   for (int i = 0; i < n; ++i)
-    if (bodies_[i].body == robot) on_body(bodies_[i], utime, received);
+    if (bodies_[i].body == robot) on_body(bodies_[i], utime, seq, PoseSource::mocap_frame, received);
 }
 
 void BridgeCore::on_mocap_pose(const void* data, std::size_t size, Clock::time_point received) noexcept {
@@ -159,39 +190,66 @@ void BridgeCore::on_mocap_pose(const void* data, std::size_t size, Clock::time_p
     ++counters_.decode_errors;
     return;
   }
-  on_body(b, 0, received);
+  on_body(b, 0, 0, PoseSource::mocap_pose, received);
 }
 
-void BridgeCore::on_body(const wire::BodySample& b, std::int64_t frame_utime,
-                         Clock::time_point received) noexcept {
+void BridgeCore::on_body(const wire::BodySample& b, std::int64_t frame_utime, std::int64_t frame_seq,
+                         PoseSource source, Clock::time_point received) noexcept {
   const std::int64_t utime = b.utime != 0 ? b.utime : frame_utime;
+  const std::int64_t seq = b.seq != 0 ? b.seq : frame_seq;
   if (b.body == std::string_view(config_.robot_body)) {
-    on_robot(b, utime, received);
+    on_robot(b, utime, seq, source, received);
     return;
   }
   for (Tracked& tr : tracked_) {
     if (b.body != std::string_view(tr.body)) continue;
-    if (!b.valid || !finite(b.position, 3) || (tr.filter.seen() && utime <= tr.filter.utime())) {
+    if (!b.valid || !finite(b.position, 3)) {
       ++counters_.inputs_rejected;
       return;
     }
+    if (!in_arena(b.position[0], b.position[1])) {
+      ++counters_.implausible;
+      return;
+    }
+    const InputGate::Verdict v = tr.gate.offer(utime, received, b.position, input_gate_);
+    if (!gate_passed(v, counters_.inputs_rejected, "tracked obstacle")) return;
+    if (v == InputGate::Verdict::resync) tr.filter = VelocityFilter(config_.velocity_time_constant);
     tr.filter.update(utime, safetrack::Vec2(b.position[0], b.position[1]));
     return;
   }
   // Any other rigid body of the lab: not ours.
 }
 
-void BridgeCore::on_robot(const wire::BodySample& b, std::int64_t utime, Clock::time_point received) noexcept {
+void BridgeCore::on_robot(const wire::BodySample& b, std::int64_t utime, std::int64_t seq,
+                          PoseSource source, Clock::time_point received) noexcept {
   ++counters_.poses_received;
   double yaw = 0.0;
   if (check_robot_sample(b, config_.quaternion_tolerance, yaw) != SampleCheck::ok) {
     ++counters_.poses_rejected;
     return;
   }
-  if (have_pose_ && utime <= pose_.utime) {
-    ++counters_.out_of_order;
+  if (!in_arena(b.position[0], b.position[1])) {
+    ++counters_.implausible;
     return;
   }
+  // Frames that never arrived (a gap in seq; a restart or a second source is not a gap).
+  if (last_seq_ != 0 && seq > last_seq_) counters_.missed_frames += std::min<std::int64_t>(seq - last_seq_ - 1, 1000);
+  last_seq_ = seq;
+  if (pose_sources_.observe(utime, seq)) {
+    ++counters_.source_conflicts;
+    logf("a second publisher on the robot's pose channel (interleaved seq / utime): zero commands until one remains");
+  }
+  const InputGate::Verdict v = pose_gate_.offer(utime, received, b.position, robot_gate_);
+  if (!gate_passed(v, counters_.out_of_order, "robot pose")) return;
+  if (v == InputGate::Verdict::resync) {
+    resynced_ = true;
+    if (started_) {
+      // Keep the controller time continuous across the mocap's clock step.
+      utime0_ = sat_add(utime0_, pose_gate_.shift());
+      if (pose_gate_.moved()) need_reset_ = true;
+    }
+  }
+  pose_source_ = source;
   pose_.utime = utime;
   pose_.pose = safetrack::Pose{b.position[0], b.position[1], yaw};
   pose_.received = received;
@@ -206,7 +264,7 @@ void BridgeCore::on_robot(const wire::BodySample& b, std::int64_t utime, Clock::
   if (config_.mode == Mode::on_pose) control(received);
 }
 
-void BridgeCore::on_obstacle_set(const void* data, std::size_t size, Clock::time_point) noexcept {
+void BridgeCore::on_obstacle_set(const void* data, std::size_t size, Clock::time_point received) noexcept {
   std::int64_t utime = 0;
   int n = 0;
   const int cap = static_cast<int>(set_scratch_.size());
@@ -214,10 +272,33 @@ void BridgeCore::on_obstacle_set(const void* data, std::size_t size, Clock::time
     ++counters_.decode_errors;
     return;
   }
-  if (stream_seen_ && utime <= stream_utime_) {
-    ++counters_.inputs_rejected;
-    return;
+  if (set_sources_.observe(utime, 0)) {
+    ++counters_.source_conflicts;
+    logf("a second publisher on the obstacle channel (interleaved utimes): zero commands until one remains");
   }
+  if (n <= cap) {
+    for (int i = 0; i < n; ++i) {
+      const wire::ObstacleSample& o = set_scratch_[static_cast<std::size_t>(i)];
+      const bool ok = finite(o.position, 2) && finite(o.velocity, 2) && std::isfinite(o.radius) &&
+                      o.radius > 0.0 && std::isfinite(o.margin) && o.margin >= 0.0 &&
+                      std::isfinite(o.beta) && o.beta >= 0.0;
+      if (!ok) {
+        ++counters_.inputs_rejected;
+        return;
+      }
+      // Absurd geometry (a radius of 1e300, a centre far outside the arena, ...) is never applied.
+      const bool plausible = in_arena(o.position[0], o.position[1]) && o.radius <= config_.max_obstacle_size &&
+                             o.margin <= config_.max_obstacle_size && o.beta <= 1e6 &&
+                             std::hypot(o.velocity[0], o.velocity[1]) <= config_.max_input_speed;
+      if (!plausible) {
+        ++counters_.implausible;
+        return;
+      }
+    }
+  }
+  if (!gate_passed(set_gate_.offer(utime, received, nullptr, input_gate_), counters_.inputs_rejected,
+                   "obstacle set"))
+    return;
   if (n > cap) {
     // None may be ignored: zero commands (too_many_obstacles) until a set that fits.
     if (!stream_overflow_)
@@ -226,16 +307,6 @@ void BridgeCore::on_obstacle_set(const void* data, std::size_t size, Clock::time
     stream_seen_ = true;
     stream_utime_ = utime;
     return;
-  }
-  for (int i = 0; i < n; ++i) {
-    const wire::ObstacleSample& o = set_scratch_[static_cast<std::size_t>(i)];
-    const bool ok = finite(o.position, 2) && finite(o.velocity, 2) && std::isfinite(o.radius) &&
-                    o.radius > 0.0 && std::isfinite(o.margin) && o.margin >= 0.0 &&
-                    std::isfinite(o.beta) && o.beta >= 0.0;
-    if (!ok) {
-      ++counters_.inputs_rejected;
-      return;
-    }
   }
   stream_obstacles_.resize(static_cast<std::size_t>(n));  // within the reserved capacity
   for (int i = 0; i < n; ++i) {
@@ -252,17 +323,28 @@ void BridgeCore::on_obstacle_set(const void* data, std::size_t size, Clock::time
   stream_utime_ = utime;
 }
 
-void BridgeCore::on_reference(const void* data, std::size_t size, Clock::time_point) noexcept {
+void BridgeCore::on_reference(const void* data, std::size_t size, Clock::time_point received) noexcept {
   wire::ReferenceSampleMsg m;
   if (!wire::decode_reference(data, size, hash_reference_, m)) {
     ++counters_.decode_errors;
     return;
   }
-  if (!finite(m.position, 2) || !finite(m.velocity, 2) ||
-      (reference_seen_ && m.utime <= reference_msg_.utime)) {
+  if (!finite(m.position, 2) || !finite(m.velocity, 2)) {
     ++counters_.inputs_rejected;
     return;
   }
+  if (!in_arena(m.position[0], m.position[1]) ||
+      !(std::hypot(m.velocity[0], m.velocity[1]) <= config_.max_input_speed)) {
+    ++counters_.implausible;
+    return;
+  }
+  if (reference_sources_.observe(m.utime, 0)) {
+    ++counters_.source_conflicts;
+    logf("a second publisher on the reference channel (interleaved utimes): zero commands until one remains");
+  }
+  if (!gate_passed(reference_gate_.offer(m.utime, received, m.position, input_gate_), counters_.inputs_rejected,
+                   "reference"))
+    return;
   reference_msg_ = m;
   reference_seen_ = true;
 }
@@ -314,14 +396,14 @@ bool BridgeCore::gather_obstacles(std::int64_t utime, double t, std::uint32_t& b
     o = c;
     if (config_.obstacles[i].tracked) {
       const Tracked& tr = tracked_[ti++];
-      o.position = tr.filter.position_at(utime);
+      o.position = tr.filter.position_at(utime, kMaxExtrapolation);
       o.velocity = tr.filter.velocity();
-      if (utime - tr.filter.utime() > obstacle_timeout_us_) bits |= bridge_status::obstacle_stale;
+      if (sat_sub(utime, tr.filter.utime()) > obstacle_timeout_us_) bits |= bridge_status::obstacle_stale;
     } else {
       o.position = c.position_at(t);
     }
   }
-  const double age = static_cast<double>(utime - stream_utime_) * 1e-6;
+  const double age = clamped_age_s(utime, stream_utime_, kMaxExtrapolation);
   for (std::size_t j = 0; j < stream_obstacles_.size(); ++j) {
     safetrack::Obstacle& o = obstacles_[config_.obstacles.size() + j];
     o = stream_obstacles_[j];
@@ -333,7 +415,8 @@ bool BridgeCore::gather_obstacles(std::int64_t utime, double t, std::uint32_t& b
 void BridgeCore::control(Clock::time_point trigger) noexcept {
   namespace bs = bridge_status;
   const std::int64_t utime = pose_.utime;
-  std::uint32_t bits = resumed_ ? bs::resumed : 0u;
+  std::uint32_t bits = (resumed_ ? bs::resumed : 0u) | (resynced_ ? bs::resynced : 0u);
+  if (multiple_sources()) bits |= bs::multiple_sources;
 
   for (const Tracked& tr : tracked_)
     if (!tr.filter.seen()) bits |= bs::waiting;
@@ -341,7 +424,7 @@ void BridgeCore::control(Clock::time_point trigger) noexcept {
   if (stream) {
     if (!reference_seen_)
       bits |= bs::waiting;
-    else if (std::abs(utime - reference_msg_.utime) > reference_timeout_us_)
+    else if (sat_abs(sat_sub(utime, reference_msg_.utime)) > reference_timeout_us_)
       bits |= bs::reference_stale;
   }
   if (bits & bs::zero_command) {
@@ -364,7 +447,7 @@ void BridgeCore::control(Clock::time_point trigger) noexcept {
   }
 
   if (stream) {
-    const double age = static_cast<double>(utime - reference_msg_.utime) * 1e-6;
+    const double age = clamped_age_s(utime, reference_msg_.utime, config_.reference_timeout);
     ref_.position = safetrack::Vec2(reference_msg_.position[0], reference_msg_.position[1]);
     ref_.velocity = safetrack::Vec2(reference_msg_.velocity[0], reference_msg_.velocity[1]);
     ref_.position += ref_.velocity * age;
@@ -458,10 +541,13 @@ void BridgeCore::publish(std::uint32_t st, double u, double w, const double* spe
   cmd_.u = u;
   cmd_.w = w;
   cmd_.status = static_cast<std::int32_t>(st);
+  cmd_.publish_utime = transport_.wall_us();
+  cmd_.valid_for_us = command_expiry_us_;
   const int n = cmd_.encode(cmd_buf_.data(), 0, static_cast<int>(cmd_buf_.size()));
   if (n > 0) transport_.publish(config_.channels.command, cmd_buf_.data(), static_cast<std::size_t>(n));
   counters_.commands = seq;
   resumed_ = false;
+  resynced_ = false;
   const Clock::time_point done = transport_.now();
 
   safetrack::controller_status_t& s = status_;
@@ -507,7 +593,7 @@ void BridgeCore::publish(std::uint32_t st, double u, double w, const double* spe
   s.status = cmd_.status;
   s.compute_us = (compute_ns + 500) / 1000;
   s.latency_us = from_pose ? to_us(done - trigger) : -1;
-  s.pose_age_us = have_pose_ ? transport_.wall_us() - pose_.utime : -1;
+  s.pose_age_us = have_pose_ ? sat_sub(cmd_.publish_utime, pose_.utime) : -1;
   s.poses_received = counters_.poses_received;
   s.poses_rejected = counters_.poses_rejected;
   s.out_of_order = counters_.out_of_order;
@@ -516,6 +602,13 @@ void BridgeCore::publish(std::uint32_t st, double u, double w, const double* spe
   s.inputs_rejected = counters_.inputs_rejected;
   s.reset_failures = counters_.reset_failures;
   s.allocations = allocations();
+  s.missed_frames = counters_.missed_frames;
+  s.time_rejected = counters_.time_rejected;
+  s.implausible = counters_.implausible;
+  s.resyncs = counters_.resyncs;
+  s.source_conflicts = counters_.source_conflicts;
+  s.pose_source = static_cast<std::int8_t>(pose_source_);
+  s.pose_publishers = static_cast<std::int8_t>(pose_sources_.flagged() ? 2 : (have_pose_ ? 1 : 0));
   const int m = s.encode(status_buf_.data(), 0, static_cast<int>(status_buf_.size()));
   if (m > 0) transport_.publish(config_.channels.status, status_buf_.data(), static_cast<std::size_t>(m));
 }

@@ -36,6 +36,22 @@
 //! (out_of_order); and any rejected obstacle body, obstacle set or reference sample
 //! (inputs_rejected). Every command is finite (the controller guarantees it for finite input;
 //! the bridge checks once more and publishes zero otherwise).
+//!
+//! Hardening (bridge_input.hpp). Every input stream passes an InputGate: its utime must lie
+//! within lcm.time_window of the last accepted utime advanced by the steady clock (else
+//! time_rejected), and a robot pose may not jump faster than lcm.max_speed, a tracked obstacle
+//! or the reference faster than lcm.max_input_speed (else implausible). lcm.resync_after
+//! consecutive, mutually consistent rejections are adopted (resyncs): a clock step shifts
+//! utime0 by the step, so that the controller time runs on continuously with the bridge's
+//! clock; a robot pose that moved further than max_speed allows is adopted with a
+//! controller.reset at it (zero commands with reset_failed when the error is outside the
+//! funnel). Positions outside lcm.arena, obstacle radii / margins above lcm.max_obstacle_size
+//! and velocities above max_input_speed are never adopted (implausible). Gaps in the robot's
+//! seq are counted (missed_frames). A SourceMonitor per input channel detects a second
+//! publisher (interleaved seq / utime streams): zero commands (multiple_sources) until one
+//! source remains. All utime arithmetic saturates; extrapolation ages are clamped to the
+//! stream's timeout. Every wheel command carries publish_utime (wall clock) and valid_for_us
+//! (lcm.command_expiry): the receiver stops on its own when it expires.
 
 #include <chrono>
 #include <cstdint>
@@ -43,14 +59,13 @@
 #include <vector>
 
 #include "bridge_config.hpp"
+#include "bridge_input.hpp"
 #include "bridge_wire.hpp"
 #include "safetrack/controller.hpp"
 #include "safetrack/controller_status_t.hpp"  // lcm-gen'd (build tree)
 #include "safetrack/wheel_command_t.hpp"
 
 namespace safetrack_bridge {
-
-using Clock = std::chrono::steady_clock;
 
 //! Bits of the bridge, sent shifted left by kBridgeShift in the status fields (the controller's
 //! bits of safetrack/status.hpp occupy the low 16 bits).
@@ -63,9 +78,11 @@ inline constexpr std::uint32_t reference_stale = 1u << 4;  //!< streamed referen
 inline constexpr std::uint32_t finished = 1u << 5;         //!< t > t_final with after_t_final = "stop": zero command
 inline constexpr std::uint32_t shutdown = 1u << 6;         //!< the final zero command (SIGINT / SIGTERM / --duration)
 inline constexpr std::uint32_t resumed = 1u << 7;          //!< the first command after a watchdog trip
+inline constexpr std::uint32_t multiple_sources = 1u << 8; //!< a second publisher on an input channel: zero command
+inline constexpr std::uint32_t resynced = 1u << 9;         //!< the first command after an input resync (clock step, ...)
 //! Bits after which the command is zero.
 inline constexpr std::uint32_t zero_command =
-    waiting | watchdog | reset_failed | reference_stale | finished | shutdown;
+    waiting | watchdog | reset_failed | reference_stale | finished | shutdown | multiple_sources;
 }  // namespace bridge_status
 inline constexpr int kBridgeShift = 16;
 
@@ -97,7 +114,11 @@ class VelocityFilter {
   const safetrack::Vec2& velocity() const noexcept { return v_; }
   //! Centre at `utime` (constant-velocity extrapolation from the last sample).
   safetrack::Vec2 position_at(std::int64_t utime) const noexcept {
-    return p_ + v_ * (static_cast<double>(utime - utime_) * 1e-6);
+    return p_ + v_ * (static_cast<double>(sat_sub(utime, utime_)) * 1e-6);
+  }
+  //! Same, with the extrapolation interval clamped to [-limit_s, limit_s].
+  safetrack::Vec2 position_at(std::int64_t utime, double limit_s) const noexcept {
+    return p_ + v_ * clamped_age_s(utime, utime_, limit_s);
   }
 
  private:
@@ -117,7 +138,15 @@ struct Counters {
   std::int64_t inputs_rejected = 0;  //!< obstacle bodies, obstacle sets, reference samples
   std::int64_t reset_failures = 0;
   std::int64_t commands = 0;         //!< wheel commands published
+  std::int64_t missed_frames = 0;    //!< gaps in the robot body's seq
+  std::int64_t time_rejected = 0;    //!< inputs outside the time window
+  std::int64_t implausible = 0;      //!< inputs rejected as physically implausible
+  std::int64_t resyncs = 0;          //!< time bases / positions adopted after consistent rejections
+  std::int64_t source_conflicts = 0; //!< second publishers detected
 };
+
+//! Which channel the robot poses come from (controller_status_t.pose_source).
+enum class PoseSource : std::int8_t { none = 0, mocap_frame = 1, mocap_pose = 2 };
 
 //! What the core needs from its environment.
 class Transport {
@@ -152,6 +181,8 @@ class BridgeCore {
 
   //! Publish the final zero command (shutdown bit) and its status.
   void shutdown() noexcept;
+  //! Whether a second publisher is currently detected on an input channel.
+  bool multiple_sources() const noexcept;
 
   const Counters& counters() const noexcept { return counters_; }
   const safetrack::Controller& controller() const noexcept { return controller_; }
@@ -172,6 +203,7 @@ class BridgeCore {
     std::size_t index;  //!< in config_.obstacles
     std::string body;
     VelocityFilter filter;
+    InputGate gate;
   };
   struct RobotPose {
     std::int64_t utime = 0;
@@ -179,8 +211,13 @@ class BridgeCore {
     Clock::time_point received{};
   };
 
-  void on_body(const wire::BodySample& b, std::int64_t frame_utime, Clock::time_point received) noexcept;
-  void on_robot(const wire::BodySample& b, std::int64_t utime, Clock::time_point received) noexcept;
+  void on_body(const wire::BodySample& b, std::int64_t frame_utime, std::int64_t frame_seq,
+               PoseSource source, Clock::time_point received) noexcept;
+  void on_robot(const wire::BodySample& b, std::int64_t utime, std::int64_t seq, PoseSource source,
+                Clock::time_point received) noexcept;
+  bool in_arena(double x, double y) const noexcept;
+  //! Count a gate verdict (old -> `old_counter`); true when the sample is to be applied.
+  bool gate_passed(InputGate::Verdict v, std::int64_t& old_counter, const char* what) noexcept;
   void control(Clock::time_point trigger) noexcept;
   //! Fill obstacles_ for the pose at `utime`; false when too many.
   bool gather_obstacles(std::int64_t utime, double t, std::uint32_t& bridge_bits) noexcept;
@@ -199,6 +236,8 @@ class BridgeCore {
   Clock::duration watchdog_;
   std::int64_t reference_timeout_us_;
   std::int64_t obstacle_timeout_us_;
+  std::int64_t command_expiry_us_;
+  GateSettings robot_gate_, input_gate_;
   std::int64_t hash_frame_, hash_pose_, hash_obstacles_, hash_reference_;
 
   // Inputs.
@@ -213,6 +252,11 @@ class BridgeCore {
   bool reference_seen_ = false;
   RobotPose pose_;
   bool have_pose_ = false;
+  InputGate pose_gate_, set_gate_, reference_gate_;
+  SourceMonitor pose_sources_, set_sources_, reference_sources_;
+  std::int64_t last_seq_ = 0;
+  PoseSource pose_source_ = PoseSource::none;
+  bool resynced_ = false;
 
   // Controller state.
   std::vector<safetrack::Obstacle> obstacles_;  //!< the step's obstacles (capacity max_obstacles)

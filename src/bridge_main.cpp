@@ -1,7 +1,7 @@
 // safetrack-bridge: motion-capture poses in, wheel commands out, over LCM.
 //
-// One thread: a poll() loop over LCM's file descriptor and a self-pipe written by the SIGINT /
-// SIGTERM handler, with a timeout up to the core's next deadline (watchdog, fixed-rate tick,
+// One thread: a poll() loop over LCM's file descriptor and a self-pipe written by the handler of
+// SIGINT, SIGTERM, SIGHUP, SIGQUIT and SIGPIPE (each ends the loop with a final zero command), with a timeout up to the core's next deadline (watchdog, fixed-rate tick,
 // zero-command tick). Every subscription is raw (lcm::ReceiveBuffer) and decoded by the core's
 // bounds-checked decoders, so a malformed packet is counted, never fatal. See bridge_core.hpp
 // for the semantics and bridge_config.hpp for the configuration.
@@ -49,14 +49,22 @@ const char* const kUsage =
     "  --mode MODE        on_pose (a step per robot pose) | fixed_rate (a step per tick)\n"
     "  --rate HZ          fixed-rate / zero-command rate (overrides lcm.rate_hz)\n"
     "  --watchdog S       watchdog timeout in seconds (overrides lcm.watchdog_timeout)\n"
+    "  --time-window S    input time window in seconds (overrides lcm.time_window)\n"
+    "  --channel-prefix P prepended to every channel name (overrides lcm.channel_prefix)\n"
     "  --duration S       exit (with a final zero command, status 0) after S seconds\n"
     "  --print-config     print the effective configuration as TOML and exit\n"
     "  --quiet            no log lines on stderr\n"
     "  --version          print the version and exit\n"
     "  -h, --help         this help\n"
     "\n"
-    "SIGINT / SIGTERM publish a zero command and exit with status 0. Exit status 2: a usage or\n"
-    "configuration error (the message names the key); 1: LCM could not be initialised.\n";
+    "SIGINT / SIGTERM publish a zero command and exit with status 0; SIGHUP (a closed terminal or\n"
+    "ssh session), SIGQUIT and SIGPIPE publish a zero command and exit with 128 + the signal.\n"
+    "Every command carries publish_utime and valid_for_us (lcm.command_expiry): the robot must\n"
+    "stop on its own when it expires (SIGKILL, a lost network). Exit status 2: a usage or\n"
+    "configuration error (the message names the key); 1: LCM could not be initialised.\n"
+    "\n"
+    "LCM multicast has no authentication: anyone on the network segment can publish poses. The\n"
+    "default URL is udpm://239.255.76.67:7667?ttl=0 (never leaves this host); see the README.\n";
 
 [[noreturn]] void usage_error(const std::string& msg) {
   std::fprintf(stderr, "safetrack-bridge: %s\nTry 'safetrack-bridge --help'.\n", msg.c_str());
@@ -121,6 +129,10 @@ Options parse_args(int argc, char** argv) {
       o.overrides.rate_hz = parse_number(arg, value());
     } else if (arg == "--watchdog") {
       o.overrides.watchdog_timeout = parse_number(arg, value());
+    } else if (arg == "--time-window") {
+      o.overrides.time_window = parse_number(arg, value());
+    } else if (arg == "--channel-prefix") {
+      o.overrides.channel_prefix = value();
     } else if (arg == "--duration") {
       o.duration = parse_number(arg, value(), true);
     } else if (arg == "--print-config") {
@@ -141,6 +153,8 @@ Options parse_args(int argc, char** argv) {
 
 int g_signal_pipe[2] = {-1, -1};
 volatile sig_atomic_t g_signal = 0;
+//! Every catchable way of being told to stop; SIGKILL cannot be caught (the command expiry covers it).
+constexpr int kStopSignals[] = {SIGINT, SIGTERM, SIGHUP, SIGQUIT, SIGPIPE};
 
 extern "C" void on_signal(int sig) {
   const int saved = errno;
@@ -161,7 +175,37 @@ bool install_signals() {
   sa.sa_handler = on_signal;
   sigemptyset(&sa.sa_mask);
   sa.sa_flags = 0;
-  return sigaction(SIGINT, &sa, nullptr) == 0 && sigaction(SIGTERM, &sa, nullptr) == 0;
+  for (int sig : kStopSignals)
+    if (sigaction(sig, &sa, nullptr) != 0) return false;
+  return true;
+}
+
+const char* signal_name(int sig) {
+  switch (sig) {
+    case SIGINT: return "SIGINT";
+    case SIGTERM: return "SIGTERM";
+    case SIGHUP: return "SIGHUP";
+    case SIGQUIT: return "SIGQUIT";
+    case SIGPIPE: return "SIGPIPE";
+    default: return "signal";
+  }
+}
+
+//! The URL to open: the configured one, else $LCM_DEFAULT_URL, else LCM's default group with
+//! ttl=0 spelled out (the packets never leave this host).
+std::string effective_url(const std::string& configured) {
+  if (!configured.empty()) return configured;
+  const char* env = std::getenv("LCM_DEFAULT_URL");
+  if (env != nullptr && *env != '\0') return env;
+  return "udpm://239.255.76.67:7667?ttl=0";
+}
+
+//! The ttl of a udpm URL (0 when absent, as in LCM).
+long url_ttl(const std::string& url) {
+  if (url.rfind("udpm://", 0) != 0) return 0;
+  const auto q = url.find("ttl=");
+  if (q == std::string::npos) return 0;
+  return std::strtol(url.c_str() + q + 4, nullptr, 10);
 }
 
 // ---------------------------------------------------------------------------- transport ---
@@ -232,18 +276,23 @@ int main(int argc, char** argv) {
   // them (the handler only writes the self-pipe, but a signal must not interrupt LCM's thread).
   sigset_t block, old;
   sigemptyset(&block);
-  sigaddset(&block, SIGINT);
-  sigaddset(&block, SIGTERM);
+  for (int sig : kStopSignals) sigaddset(&block, sig);
   pthread_sigmask(SIG_BLOCK, &block, &old);
   if (!install_signals()) {
     std::perror("safetrack-bridge: signal set-up");
     return 1;
   }
+  config.url = effective_url(config.url);
   lcm::LCM lcm(config.url);
   if (!lcm.good()) {
     std::fprintf(stderr, "safetrack-bridge: cannot initialise LCM with url \"%s\"\n", config.url.c_str());
     return 1;
   }
+  if (url_ttl(config.url) > 0 && !opt.quiet)
+    std::fprintf(stderr,
+                 "safetrack-bridge: warning: %s has ttl > 0: poses and commands cross routers, and LCM "
+                 "has no authentication (anyone on those networks can drive the robot)\n",
+                 config.url.c_str());
 
   LcmTransport transport(lcm, opt.quiet);
   sb::BridgeCore core(config, transport);
@@ -329,13 +378,22 @@ int main(int argc, char** argv) {
                  "safetrack-bridge: %s: %lld commands, %lld poses received, %lld rejected, %lld out of "
                  "order, %lld decode errors, %lld other inputs rejected, %lld watchdog trips, %lld reset "
                  "failures, %lld loop allocations%s\n",
-                 g_signal == SIGINT ? "SIGINT" : g_signal == SIGTERM ? "SIGTERM" : rc ? "error" : "done",
+                 g_signal != 0 ? signal_name(g_signal) : rc ? "error" : "done",
                  static_cast<long long>(c.commands), static_cast<long long>(c.poses_received),
                  static_cast<long long>(c.poses_rejected), static_cast<long long>(c.out_of_order),
                  static_cast<long long>(c.decode_errors), static_cast<long long>(c.inputs_rejected),
                  static_cast<long long>(c.watchdog_trips), static_cast<long long>(c.reset_failures),
                  static_cast<long long>(allocations), sb::alloc::available() ? "" : " (not measured)");
+  if (!opt.quiet)
+    std::fprintf(stderr,
+                 "safetrack-bridge: %lld missed frames, %lld outside the time window, %lld implausible, "
+                 "%lld resyncs, %lld second-publisher detections\n",
+                 static_cast<long long>(c.missed_frames), static_cast<long long>(c.time_rejected),
+                 static_cast<long long>(c.implausible), static_cast<long long>(c.resyncs),
+                 static_cast<long long>(c.source_conflicts));
   if (transport.publish_errors > 0)
     std::fprintf(stderr, "safetrack-bridge: %ld publish errors\n", transport.publish_errors);
+  const int sig = g_signal;
+  if (rc == 0 && sig != 0 && sig != SIGINT && sig != SIGTERM) rc = 128 + sig;
   return rc;
 }

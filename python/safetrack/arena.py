@@ -22,6 +22,12 @@ Model
       ``safetrack.simulate``; the arena waits up to ``lockstep_timeout`` for it before the next
       frame. Wheel speeds are clipped to ``wheel_speed_limit`` when given. A
       command with the wrong number of wheels or a non-finite speed is ignored (counted).
+    - Command expiry, as a robot's firmware must do it: a command is valid for its
+      ``valid_for_us`` after its ``publish_utime`` (wall clock; in lockstep from its pose's
+      measurement time); when no newer command has arrived by then the robot stops on its own
+      (twist zero, counted in ``commands_expired``). A bridge killed by SIGKILL, a frozen bridge
+      or a lost network therefore stops the robot within the expiry. ``valid_for_us <= 0``
+      (an older bridge) means no expiry.
     - Motion capture: a frame every ``1 / rate_hz`` s (120 Hz by default) of the state at that
       instant, Gaussian noise on the position (``position_noise`` [m], x and y) and the yaw
       (``yaw_noise`` [rad]) of every body, published ``latency`` s after the measurement; a
@@ -85,9 +91,14 @@ def lcm_channels(scenario: Scenario) -> dict[str, str]:
         "command": DEFAULT_COMMAND_CHANNEL,
         "status": DEFAULT_STATUS_CHANNEL,
     }
-    given = lcm_settings(scenario).get("channels", {})
+    settings = lcm_settings(scenario)
+    given = settings.get("channels", {})
     if isinstance(given, dict):
         channels.update({str(k): str(v) for k, v in given.items()})
+    prefix = settings.get("channel_prefix", "")
+    if isinstance(prefix, str) and prefix:
+        # The bridge's lcm.channel_prefix: one prefix per robot on a shared network.
+        channels = {k: prefix + v if v else v for k, v in channels.items()}
     return channels
 
 
@@ -163,6 +174,7 @@ class ArenaStats:
     dropped: int = 0  #: frames dropped by the dropout model
     commands_received: int = 0  #: wheel commands decoded (any utime)
     commands_rejected: int = 0  #: undecodable, wrong wheel count or non-finite speed
+    commands_expired: int = 0  #: times the robot stopped because its command expired
     commands_matched: int = 0  #: published frames answered by a command with their utime
     lost: int = 0  #: published frames that no command answered
     late_ticks: int = 0  #: ticks handled more than 1 ms after their time
@@ -172,6 +184,7 @@ class ArenaStats:
     completed: bool = False  #: ran to the end (not interrupted)
     start_utime: int = 0  #: utime of frame 0
     rate_hz: float = 0.0
+    lockstep: bool = False
     final_pose: list[float] = field(default_factory=list)
     lcm_url: str = ""
 
@@ -256,10 +269,11 @@ class Arena:
         self.twist = (0.0, 0.0, 0.0)
         self.rng = np.random.default_rng(opts.seed)
         self.lc = lcm.LCM(url) if url else lcm.LCM()
-        self.stats = ArenaStats(rate_hz=opts.rate_hz, lcm_url=url)
+        self.stats = ArenaStats(rate_hz=opts.rate_hz, lcm_url=url, lockstep=opts.lockstep)
         self._stop = False
-        # (apply time [s since start], twist) in arrival order.
-        self._pending: deque[tuple[float, tuple[float, float, float]]] = deque()
+        # (apply time, expiry time [s since start], twist) in arrival order.
+        self._pending: deque[tuple[float, float, tuple[float, float, float]]] = deque()
+        self._expires = math.inf  # [s since start] of the current twist
         self._state_time = 0.0  # [s since start] of self.pose
         self._awaiting: dict[int, float] = {}  # utime -> perf_counter at publication
         self._latencies: list[float] = []
@@ -301,6 +315,7 @@ class Arena:
             self.stats.commands_rejected += 1
             return
         utime = int(cmd.utime)
+        valid_for = int(getattr(cmd, "valid_for_us", 0)) * 1e-6
         sent = self._awaiting.pop(utime, None)
         if sent is not None:
             self._latencies.append((now - sent) * 1e6)
@@ -309,21 +324,44 @@ class Arena:
             if sent is None:
                 return  # not the first command of a published frame (a bridge zero command)
             at = (utime - self._utime0) * 1e-6 + self.options.command_delay
+            expires = at + valid_for if valid_for > 0 else math.inf
         else:
             at = now - self._t_start + self.options.command_delay
-        self._pending.append((at, twist))
+            if valid_for > 0:
+                # The validity left at receipt (same wall clock as the bridge on one host).
+                sent_us = int(getattr(cmd, "publish_utime", 0))
+                age = max(0.0, time.time_ns() // 1000 - sent_us) * 1e-6
+                expires = at + max(0.0, valid_for - age)
+            else:
+                expires = math.inf
+        self._pending.append((at, expires, twist))
 
     def _advance_to(self, t: float) -> None:
         """Integrate the robot up to t [s since start], switching twists at their apply times."""
         while self._pending and self._pending[0][0] <= t:
-            at, twist = self._pending.popleft()
+            at, expires, twist = self._pending.popleft()
             at = max(at, self._state_time)
-            self.pose = integrate_twist(self.pose, *self.twist, at - self._state_time)
+            self._hold_until(at)
             self._state_time = at
             self.twist = twist
-        if t > self._state_time:
+            self._expires = expires
+        self._hold_until(t)
+
+    def _hold_until(self, t: float) -> None:
+        """Integrate the current twist from the state time to t, stopping at its expiry."""
+        if t <= self._state_time:
+            return
+        if self._expires < t:
+            if self._expires > self._state_time:
+                self.pose = integrate_twist(self.pose, *self.twist,
+                                            self._expires - self._state_time)
+            if self.twist != (0.0, 0.0, 0.0):
+                self.stats.commands_expired += 1
+            self.twist = (0.0, 0.0, 0.0)
+            self._expires = math.inf
+        else:
             self.pose = integrate_twist(self.pose, *self.twist, t - self._state_time)
-            self._state_time = t
+        self._state_time = t
 
     # ------------------------------------------------------------------------- frames ---
 

@@ -169,8 +169,12 @@ def cmd_hil(args: argparse.Namespace) -> int:
     except HilError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
-    if summary.get("interrupted") or summary.get("error"):
+    if summary.get("interrupted") or summary.get("error") or not summary.get("completed"):
+        why = "; ".join(summary.get("failure") or []) or summary.get("error") or (
+            "interrupted" if summary.get("interrupted") else "not completed")
+        print(f"hil: FAILED: {why}", file=sys.stderr)
         return 1
+    print("hil: completed", file=sys.stderr)
     return 0
 
 

@@ -284,6 +284,15 @@ def run_hil(options: HilOptions | None = None) -> dict[str, Any]:
             bridge_argv += [flag, value]
     if o.watchdog is not None:
         bridge_argv += ["--watchdog", repr(float(o.watchdog))]
+    elif o.lockstep:
+        # Lockstep runs on the arena's simulated clock (the robot does not move while the arena
+        # waits for a command): a late frame on a busy machine is no danger there, so the
+        # bridge's real-time watchdog gets the arena's lockstep timeout and more.
+        bridge_argv += ["--watchdog", "1.0"]
+    if o.lockstep:
+        # The frames' utimes are simulated time, not the wall clock: only a stall longer than
+        # this may count as a clock step.
+        bridge_argv += ["--time-window", "10"]
     bridge_argv += list(o.extra_bridge_args)
     env = dict(os.environ)
     env.setdefault("PYTHONUNBUFFERED", "1")
@@ -471,6 +480,13 @@ def summarise(scenario: Scenario, out: Path, log_path: Path | None, stats_path: 
     failure: list[str] = summary["failure"]
     if not stats.get("completed", False):
         failure.append("the arena did not run to the end")
+    # Starvation: the arena's ticks ran late (the machine did not give the loop its CPU time)
+    # -- reported, and a failure when it lost frames or let the bridge's watchdog trip.
+    late = int(stats.get("late_ticks", 0))
+    summary["late_ticks"] = late
+    summary["max_lateness_ms"] = float(stats.get("max_lateness_us", 0.0)) * 1e-3
+    summary["commands_expired"] = int(stats.get("commands_expired", 0))
+    summary["starved"] = bool(late) and not bool(stats.get("lockstep", False))
     if log_path is None:
         failure.append("no log")
         return summary
@@ -504,7 +520,9 @@ def summarise(scenario: Scenario, out: Path, log_path: Path | None, stats_path: 
         trips = int(s.counters["watchdog_trips"][last])
         summary["watchdog_trips_during_run"] = trips
         if trips:
-            failure.append(f"{trips} watchdog trip(s) during the run")
+            failure.append(f"{trips} watchdog trip(s) during the run"
+                           + (f" (the loop was starved: {late} late arena ticks, up to "
+                              f"{summary['max_lateness_ms']:.0f} ms late)" if late else ""))
         lat = s.latency_us[s.latency_us >= 0].astype(float)
         summary["bridge_latency_us"] = latency_summary(lat)
         summary["pose_age_us"] = latency_summary(s.pose_age_us[c].astype(float))
@@ -569,6 +587,10 @@ def format_summary(summary: dict[str, Any]) -> str:
         f"{summary.get('commands_received')} commands received, {summary.get('lost')} lost",
         f"log              : {summary.get('log')}",
     ]
+    if summary.get("late_ticks"):
+        lines.insert(-1, f"timing           : {summary['late_ticks']} arena ticks more than 1 ms "
+                         f"late (max {summary.get('max_lateness_ms', 0.0):.1f} ms)"
+                         + ("; the loop was starved of CPU" if summary.get("starved") else ""))
     if summary.get("replay_max_abs_diff") is not None:
         lines.insert(-1, f"replay           : the logged commands equal a Python Controller on "
                          f"the logged poses within {summary['replay_max_abs_diff']:.1e}")

@@ -44,10 +44,13 @@ BRIDGE_BITS: dict[str, int] = {
     "finished": 1 << 5,
     "shutdown": 1 << 6,
     "resumed": 1 << 7,
+    "multiple_sources": 1 << 8,
+    "resynced": 1 << 9,
 }
 #: Bridge bits after which the command is zero (the status then carries counters only).
 BRIDGE_ZERO_COMMAND = sum(BRIDGE_BITS[k] for k in ("waiting", "watchdog", "reset_failed",
-                                                   "reference_stale", "finished", "shutdown"))
+                                                   "reference_stale", "finished", "shutdown",
+                                                   "multiple_sources"))
 BRIDGE_SHIFT = 16
 
 #: Default channel of each role (the bridge's and the arena's defaults).
@@ -67,7 +70,8 @@ ROLE_TYPES: dict[str, str] = {
     "truth": "mocap_frame_t",
 }
 _COUNTERS = ("poses_received", "poses_rejected", "out_of_order", "decode_errors",
-             "watchdog_trips", "inputs_rejected", "reset_failures", "allocations")
+             "watchdog_trips", "inputs_rejected", "reset_failures", "allocations",
+             "missed_frames", "time_rejected", "implausible", "resyncs", "source_conflicts")
 
 
 def lcm_types() -> Any:

@@ -139,7 +139,9 @@ TEST_CASE("robustness: NaN / inf in every input field gives invalid_input and th
         {"obstacle.margin", [&](Input& in) { in.obs[1].margin = bad; }},
         {"obstacle.beta", [&](Input& in) { in.obs[1].beta = bad; }},
     };
-    for (const auto& [name, mutate] : mutators) {
+    for (const auto& entry : mutators) {
+      const auto& name = entry.first;  // not a structured binding: CAPTURE's lambda (clang, C++17)
+      const auto& mutate = entry.second;
       CAPTURE(name);
       Fixture f;
       f.ctrl.set_eta({0.5, 0.25, 0.125, 0.0625});

@@ -33,13 +33,16 @@ class Lab:
     receipt) and answers each frame with `speeds` (None: no answer)."""
 
     def __init__(self, tmp_path: Path, *args: str, speeds: Any = None,
-                 bad_first_at: int | None = None) -> None:
+                 bad_first_at: int | None = None, valid_for_us: int = 0,
+                 answer_until: int | None = None) -> None:
         self.url = udpm_url(free_udpm_port())
         self.lc = lcm.LCM(self.url)
         self.frames: list[tuple[int, Any]] = []
         self.truth: list[Any] = []
         self.speeds = speeds
         self.bad_first_at = bad_first_at
+        self.valid_for_us = valid_for_us  # 0: commands without expiry (an older bridge)
+        self.answer_until = answer_until  # stop answering after this frame (a killed bridge)
         self.seq = 0
         self.lc.subscribe("MOCAP", self._on_frame)
         self.lc.subscribe("ARENA_TRUTH", lambda _c, d: self.truth.append(mocap_frame_t.decode(d)))
@@ -55,12 +58,14 @@ class Lab:
         c.utime, c.seq = utime, self.seq
         c.nwheels = len(speeds)
         c.wheel_speed = [float(v) for v in speeds]
+        c.publish_utime = time.time_ns() // 1000
+        c.valid_for_us = self.valid_for_us
         return bytes(c.encode())
 
     def _on_frame(self, _channel: str, data: bytes) -> None:
         f = mocap_frame_t.decode(data)
         self.frames.append((time.time_ns() // 1000, f))
-        if self.speeds is None:
+        if self.speeds is None or (self.answer_until is not None and f.seq > self.answer_until):
             return
         if self.bad_first_at is not None and f.seq == self.bad_first_at:
             self.lc.publish("WHEEL_COMMAND", self._command(f.utime, [1.0, 1.0]))  # 2 wheels
@@ -171,3 +176,30 @@ def test_noise_latency_dropout(tmp_path: Path) -> None:
     seqs = [f.seq for _, f in lab.frames]
     assert seqs == sorted(seqs) and set(seqs) <= set(range(n))
     assert [f.utime for f in lab.truth] == sorted(f.utime for f in lab.truth)
+
+
+@pytest.mark.parametrize("lockstep", [False, True])
+def test_stale_command_stops_the_robot(tmp_path: Path, lockstep: bool) -> None:
+    """The commands stop after frame 30 (a bridge killed by SIGKILL): with valid_for_us =
+    30 ms the arena stops the robot on its own 30 ms after the last command, as the README asks
+    of a robot's firmware; without an expiry it would drive on at the last speed."""
+    rate, speed, last_frame = 100.0, 0.3, 30
+    speeds = np.asarray(WHEELS.inverse(speed, 0.0, 0.0))
+    args = ["--duration", "0.8", "--rate", str(rate)] + (["--lockstep"] if lockstep else [])
+    lab = Lab(tmp_path, *args, speeds=speeds, valid_for_us=30_000, answer_until=last_frame)
+    stats = lab.run()
+    assert stats["commands_expired"] == 1
+    x = np.array([pose_of(body(f, "robot"))[1] for f in lab.truth])  # heading +y
+    # Moving until the last command + its validity, then standing still.
+    t_stop = last_frame / rate + 0.03
+    k_stop = int(math.ceil(t_stop * rate)) + (0 if lockstep else 3)  # + receipt latency
+    assert x[k_stop] - x[last_frame] > 0.5 * speed * 0.03
+    assert np.all(x[k_stop:] == x[k_stop])
+    travelled = x[-1] - x[0]
+    assert travelled == pytest.approx(speed * t_stop, abs=speed * (0.005 if lockstep else 0.04))
+
+    lab2 = Lab(tmp_path, *args, speeds=speeds, valid_for_us=0, answer_until=last_frame)
+    stats2 = lab2.run()
+    assert stats2["commands_expired"] == 0
+    y2 = [pose_of(body(f, "robot"))[1] for f in lab2.truth]
+    assert y2[-1] - y2[0] == pytest.approx(speed * 0.8, abs=0.05)  # drives on

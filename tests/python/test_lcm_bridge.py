@@ -51,7 +51,7 @@ def unit_yaw(phi: float) -> list[float]:
 class Bridge:
     """A safetrack-bridge process and the test's LCM end point (mocap out, commands in)."""
 
-    def __init__(self, log_dir: Path, *args: str) -> None:
+    def __init__(self, log_dir: Path, *args: str, config: Path = CONFIG) -> None:
         self.url = udpm_url(free_udpm_port())
         self.lc = lcm.LCM(self.url)
         self.commands: list[tuple[float, Any]] = []  # (perf_counter at receipt, message)
@@ -62,7 +62,7 @@ class Bridge:
         self.stderr = log_dir / "bridge.log"
         self._err = open(self.stderr, "wb")  # noqa: SIM115 - closed in close()
         self.proc = subprocess.Popen(
-            [str(bridge_path()), "--config", str(CONFIG), "--lcm-url", self.url, *args],
+            [str(bridge_path()), "--config", str(config), "--lcm-url", self.url, *args],
             stdout=self._err, stderr=subprocess.STDOUT)
         self.seq = 0
         self.last_utime = 0
@@ -152,8 +152,8 @@ class Bridge:
 def bridge(tmp_path: Path) -> Iterator[Callable[..., Bridge]]:
     made: list[Bridge] = []
 
-    def make(*args: str) -> Bridge:
-        b = Bridge(tmp_path, *args)
+    def make(*args: str, config: Path = CONFIG) -> Bridge:
+        b = Bridge(tmp_path, *args, config=config)
         made.append(b)
         return b
 
@@ -250,7 +250,10 @@ def test_out_of_order_and_duplicate_utime(bridge: Callable[..., Bridge]) -> None
     assert st.out_of_order == 3
     assert st.poses_received == 18 and st.poses_rejected == 0
     assert b.commands_for(u_old) == []
-    assert len(b.commands_for(u_dup)) == 1  # the original pose's command only
+    # The original pose's command only (a loaded machine may add a watchdog zero command
+    # carrying the last accepted utime).
+    assert len([c for c in b.commands_for(u_dup)
+                if not bridge_bits(c.status) & lcmlog.BRIDGE_ZERO_COMMAND]) == 1
     assert all(len(b.commands_for(u)) == 1 for u in after)
     assert len(b.control_commands()) == 15
     assert_all_finite(b)
@@ -342,3 +345,295 @@ def test_bad_config_is_a_clear_error(tmp_path: Path) -> None:
                        text=True, timeout=10)
     assert r.returncode == 2
     assert "lcm.watchdog_timeout" in r.stderr
+
+
+# ------------------------------------------------------------- hardening (issue 9) ---
+# The rerun of the issue's table against the real bridge process: each bad input or clock
+# step, then genuine poses; 0 lockouts (control within 1 s), no command caused by an
+# implausible input, zero commands on every stop path, every rejected or lost input counted.
+
+U_MAX, W_MAX = 0.4, 2.0  # experiment.toml [controller]
+
+
+def stream_config(tmp_path: Path, extra: str = "") -> Path:
+    cfg = tmp_path / "stream.toml"
+    cfg.write_text(CONFIG.read_text() + '\n[lcm]\nreference_source = "stream"\n' + extra)
+    return cfg
+
+
+def publish_reference(b: Bridge, utime: int, x: float = 0.4, y: float = -0.2,
+                      vx: float = 0.0, vy: float = 0.08) -> None:
+    from safetrack.lcmtypes import reference_t
+
+    r = reference_t()
+    r.utime, r.position, r.velocity = utime, [x, y], [vx, vy]
+    b.lc.publish("REFERENCE", bytes(r.encode()))
+
+
+def publish_obstacle(b: Bridge, utime: int, radius: float, x: float = 1.5) -> None:
+    from safetrack.lcmtypes import obstacle_set_t, obstacle_t
+
+    o = obstacle_t()
+    o.name, o.position, o.velocity = "box", [x, 1.0], [0.0, 0.0]
+    o.radius, o.margin, o.beta = radius, 0.1, 0.01
+    s = obstacle_set_t()
+    s.utime, s.nobstacles, s.obstacles = utime, 1, [o]
+    b.lc.publish("OBSTACLES", bytes(s.encode()))
+
+
+def caused_commands(b: Bridge, after: float) -> list[Any]:
+    """Control commands received after perf_counter `after` that jump by more than 50 % of a
+    limit from the previous control command (the robot sits at its start pose in these tests,
+    so that genuine input changes the command by a few percent per step at most: a jump is a
+    command caused by the bad input)."""
+    control = [(t, c) for t, c in b.commands
+               if not bridge_bits(c.status) & lcmlog.BRIDGE_ZERO_COMMAND]
+    out = []
+    for (_, prev), (t, c) in zip(control, control[1:]):
+        if t > after and (abs(c.u - prev.u) > 0.5 * U_MAX or abs(c.w - prev.w) > 0.5 * W_MAX):
+            out.append(c)
+    return out
+
+
+def test_future_stamped_pose_is_not_a_lockout(bridge: Callable[..., Bridge]) -> None:
+    """A pose stamped one hour ahead (a bit flip, a spoofer): rejected (time_rejected), and
+    every later genuine pose is controlled (today: none until a restart)."""
+    b = bridge()
+    b.stream(20)
+    now = time.time_ns() // 1000
+    u_bad = b.pose(utime=now + 3_600_000_000)
+    b.last_utime = now  # genuine poses go on from the wall clock
+    after = b.stream(50)
+    st = b.settle()
+    assert b.commands_for(u_bad) == []
+    assert all(len(b.commands_for(u)) == 1 for u in after)
+    assert all(not bridge_bits(c.status) & lcmlog.BRIDGE_ZERO_COMMAND
+               for u in after for c in b.commands_for(u))
+    assert st.time_rejected == 1 and st.resyncs == 0
+    assert_all_finite(b)
+
+
+@pytest.mark.parametrize("step_s", [-2.0, -5.0, 5.0])
+def test_mocap_clock_step_recovers_within_a_second(bridge: Callable[..., Bridge],
+                                                   step_s: float) -> None:
+    """The mocap clock steps back 2 s / 5 s or forward 5 s: control resumes after
+    resync_after (4) poses (today: zero commands for 2.007 s / 5.002 s, or never)."""
+    b = bridge()
+    b.stream(20)
+    offset = int(step_s * 1e6)
+    t_step = time.perf_counter()
+    stepped: list[int] = []
+    for _ in range(100):
+        u = time.time_ns() // 1000 + offset
+        stepped.append(b.pose(utime=u))
+    b.settle()
+    controlled = [t for t, c in b.commands if int(c.utime) in set(stepped)
+                  and not bridge_bits(c.status) & lcmlog.BRIDGE_ZERO_COMMAND]
+    assert controlled, "no control after the clock step"
+    outage = controlled[0] - t_step
+    assert outage < 1.0, outage
+    st = b.statuses[-1]
+    assert st.resyncs == 1
+    assert st.out_of_order + st.time_rejected == 3
+    assert not caused_commands(b, t_step)
+    assert_all_finite(b)
+
+
+def test_second_publisher_is_detected_and_stops_the_robot(bridge: Callable[..., Bridge]) -> None:
+    """A second publisher on MOCAP 20 ms ahead of the mocap (today it gets 300 of 300
+    commands): at most the few commands before the detection, then zero commands with
+    multiple_sources and pose_publishers = 2 until it stops; control back within 1 s."""
+    b = bridge()
+    b.stream(20)
+    spoof_seq = 100_000
+    spoofed: list[int] = []
+    for _ in range(300):
+        b.pose()
+        now = time.time_ns() // 1000
+        spoof_seq += 1
+        f = mocap_frame_t()
+        p = mocap_pose_t()
+        p.utime, p.seq, p.body = now + 20_000, spoof_seq, "robot"
+        p.position = [START[0] + 0.02, START[1], 0.0]
+        p.orientation, p.valid = unit_yaw(START[2]), True
+        f.utime, f.seq, f.nbodies, f.bodies = p.utime, spoof_seq, 1, [p]
+        b.lc.publish("MOCAP", bytes(f.encode()))
+        spoofed.append(p.utime)
+    b.pump(0.05)
+    driven = [c for u in spoofed for c in b.commands_for(u)
+              if not bridge_bits(c.status) & lcmlog.BRIDGE_ZERO_COMMAND]
+    assert len(driven) <= 4, len(driven)
+    st = b.settle()
+    assert st.source_conflicts >= 1
+    assert st.pose_publishers == 2
+    assert bridge_bits(st.status) & BITS["multiple_sources"]
+    t_stop = time.perf_counter()
+    after = b.stream(120)
+    back = [t for t, c in b.commands if t > t_stop and int(c.utime) in set(after)
+            and not bridge_bits(c.status) & lcmlog.BRIDGE_ZERO_COMMAND]
+    assert back and back[0] - t_stop < 1.0
+    assert b.settle().pose_publishers == 1
+    assert_all_finite(b)
+
+
+@pytest.mark.parametrize("bad", ["teleport_10m", "x_1e300", "y_minus_1e300"])
+def test_implausible_pose_never_moves_the_robot(bridge: Callable[..., Bridge], bad: str) -> None:
+    """A 10 m pose teleport and positions of 1e300 (today: a saturated full-speed command):
+    no command from them, counted in implausible, control goes on."""
+    b = bridge()
+    b.stream(20)
+    t_bad = time.perf_counter()
+    kw: dict[str, Any] = {"teleport_10m": {"x": START[0] + 10.0},
+                          "x_1e300": {"x": 1e300}, "y_minus_1e300": {"y": -1e300}}[bad]
+    u_bad = b.pose(**kw)
+    after = b.stream(20)
+    st = b.settle()
+    assert b.commands_for(u_bad) == []
+    assert st.implausible == 1
+    assert all(len(b.commands_for(u)) == 1 for u in after)
+    assert not caused_commands(b, t_bad)
+    assert_all_finite(b)
+
+
+def test_absurd_obstacle_and_reference_are_rejected(bridge: Callable[..., Bridge],
+                                                    tmp_path: Path) -> None:
+    """An obstacle radius of 1e300, a reference at 1e300 or with a speed of 1e300 (today: a
+    saturated command): rejected (implausible), the commands are those of the genuine input."""
+    b = bridge(config=stream_config(tmp_path))
+    for _ in range(20):
+        publish_reference(b, time.time_ns() // 1000)
+        b.pose()
+    ok = b.settle()
+    assert not bridge_bits(ok.status) & lcmlog.BRIDGE_ZERO_COMMAND
+    t_bad = time.perf_counter()
+    now = time.time_ns() // 1000
+    publish_obstacle(b, now, 1e300)
+    publish_obstacle(b, now + 1, 50.0)
+    publish_reference(b, now + 2, x=1e300)
+    publish_reference(b, now + 3, vx=1e300)
+    publish_reference(b, now + 4, x=40.0)  # inside the arena, a 40 m jump
+    for _ in range(20):
+        publish_reference(b, time.time_ns() // 1000)
+        b.pose()
+    st = b.settle()
+    assert st.implausible == 5
+    assert st.nobstacles == 1  # only the configured obstacle
+    assert abs(st.reference[0] - 0.4) < 1e-9
+    assert not caused_commands(b, t_bad)
+    assert not bridge_bits(st.status) & lcmlog.BRIDGE_ZERO_COMMAND
+    assert_all_finite(b)
+
+
+def test_extreme_utimes_are_harmless(bridge: Callable[..., Bridge]) -> None:
+    """utimes near INT64_MIN / MAX (today: signed overflow in 5 differences): rejected or
+    resynchronised, never a crash or a non-finite command."""
+    b = bridge()
+    b.stream(10)
+    for u in (2**63 - 1, -(2**63), 2**63 - 2, -(2**63) + 1, 0, 1):
+        b.pose(utime=u)
+    b.last_utime = time.time_ns() // 1000
+    after = b.stream(20)
+    st = b.settle()
+    assert b.proc.poll() is None
+    assert all(len(b.commands_for(u)) == 1 for u in after[-10:])
+    assert st.time_rejected + st.out_of_order >= 5
+    assert_all_finite(b)
+
+
+def test_flood_losses_are_counted_from_seq(bridge: Callable[..., Bridge]) -> None:
+    """Poses that never reach the bridge (a 20 kHz flood, or gaps in seq): missed_frames +
+    poses_received = frames sent."""
+    b = bridge()
+    b.stream(5)
+    b.seq += 7  # 7 frames lost upstream
+    b.stream(5)
+    st = b.settle()
+    assert st.missed_frames == 7
+    assert st.pose_source == 1  # the mocap_frame channel
+    n = 4000
+    t0 = time.perf_counter()
+    for k in range(n):
+        b.lc.publish("MOCAP", b.frame())  # stamped with the wall clock, seq + 1
+        if k % 200 == 0:
+            b.pump(0)
+    rate = n / (time.perf_counter() - t0)
+    b.pump(0.3)
+    b.last_utime = time.time_ns() // 1000
+    b.stream(3)
+    st = b.settle()
+    assert st.poses_received + st.missed_frames == 10 + n + 3 + 7, (st.poses_received, rate)
+    assert_all_finite(b)
+
+
+def test_commands_carry_publish_time_and_expiry(bridge: Callable[..., Bridge]) -> None:
+    b = bridge()
+    b.stream(10)
+    for _, c in b.commands:
+        assert c.valid_for_us == 30_000  # 3 / rate_hz, rate_hz = 1 / dt = 100 Hz
+        assert abs(c.publish_utime - time.time_ns() // 1000) < 10_000_000
+    last = b.commands[-1][1]
+    assert 0 <= time.time_ns() // 1000 - last.publish_utime < 2_000_000
+
+
+@pytest.mark.parametrize("sig", [signal.SIGHUP, signal.SIGQUIT, signal.SIGPIPE])
+def test_every_stop_signal_publishes_zero(bridge: Callable[..., Bridge], sig: int) -> None:
+    """SIGHUP (ssh disconnect), SIGQUIT and SIGPIPE (today: the last non-zero command stands):
+    a zero command with the shutdown bit within one watchdog period, exit 128 + signal."""
+    b = bridge()
+    b.stream(10)
+    assert abs(b.commands[-1][1].u) > 0.01
+    t_sig = time.perf_counter()
+    b.proc.send_signal(sig)
+    assert b.pump_until(lambda: bool(bridge_bits(b.commands[-1][1].status) & BITS["shutdown"]),
+                        2.0)
+    t_zero = next(t for t, c in b.commands if bridge_bits(c.status) & BITS["shutdown"])
+    assert t_zero - t_sig < 0.05  # watchdog_timeout
+    assert_zero(b.commands[-1][1])
+    assert b.proc.wait(5.0) == 128 + sig
+
+
+def test_sigkill_leaves_an_expiring_command(bridge: Callable[..., Bridge]) -> None:
+    """SIGKILL cannot publish: the last command expires 30 ms after its publication (the
+    arena test checks that the simulated robot stops on its own)."""
+    b = bridge()
+    b.stream(10)
+    b.proc.kill()
+    b.proc.wait(5.0)
+    last = b.commands[-1][1]
+    assert abs(last.u) > 0.01 and last.valid_for_us == 30_000
+
+
+@pytest.mark.parametrize("setting,key", [("rate_hz = 1e-12", "lcm.rate_hz"),
+                                         ("watchdog_timeout = 1e9", "lcm.watchdog_timeout"),
+                                         ("watchdog_timeout = 1e12", "lcm.watchdog_timeout"),
+                                         ("command_expiry = 1e6", "lcm.command_expiry")])
+def test_timing_settings_are_bounded(tmp_path: Path, setting: str, key: str) -> None:
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(CONFIG.read_text() + f"\n[lcm]\n{setting}\n")
+    r = subprocess.run([str(bridge_path()), "--config", str(cfg)], capture_output=True,
+                       text=True, timeout=10)
+    assert r.returncode == 2
+    assert key in r.stderr and "out of range; allowed: [" in r.stderr
+    r = subprocess.run([str(bridge_path()), "--config", str(CONFIG), "--rate", "1e-12"],
+                       capture_output=True, text=True, timeout=10)
+    assert r.returncode == 2 and "lcm.rate_hz" in r.stderr
+
+
+def test_channel_prefix(bridge: Callable[..., Bridge], tmp_path: Path) -> None:
+    """lcm.channel_prefix puts a robot's traffic on its own channels: the default channels
+    stay silent, R1_* carry it."""
+    url = udpm_url(free_udpm_port())
+    lc = lcm.LCM(url)
+    got: dict[str, int] = {"R1_WHEEL_COMMAND": 0, "WHEEL_COMMAND": 0}
+    for ch in got:
+        lc.subscribe(ch, lambda c, _d: got.__setitem__(c, got[c] + 1))
+    p = subprocess.Popen([str(bridge_path()), "--config", str(CONFIG), "--lcm-url", url,
+                          "--channel-prefix", "R1_", "--quiet"])
+    try:
+        end = time.monotonic() + 5
+        while got["R1_WHEEL_COMMAND"] < 5 and time.monotonic() < end:
+            lc.handle_timeout(50)
+    finally:
+        p.terminate()
+        p.wait(5)
+    assert got["R1_WHEEL_COMMAND"] >= 5 and got["WHEEL_COMMAND"] == 0

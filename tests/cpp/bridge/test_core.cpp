@@ -169,7 +169,7 @@ TEST_CASE("core: watchdog trips, publishes zeros at the rate, resumes") {
 }
 
 TEST_CASE("core: restart = reset restarts the funnels at the first pose back") {
-  Rig r("restart = \"reset\"");
+  Rig r("restart = \"reset\"\ntime_window = 60");  // mocap time jumps ahead of the fake clock
   for (int k = 0; k < 300; ++k) r.tick_pose(k, 0.0, -0.5 + 0.002 * k);
   const double upper_before = r.tr.status().upper_inflexible[0];
   r.advance(milliseconds(200));
@@ -185,7 +185,7 @@ TEST_CASE("core: restart = reset restarts the funnels at the first pose back") {
 }
 
 TEST_CASE("core: a failed reset publishes zero and retries at the next pose") {
-  Rig r;
+  Rig r("max_speed = 1000\njump_tolerance = 10");  // the robot is "carried" 10 m in 10 ms
   // Far from the reference: e1(t0) = 10 m is outside the funnel (rho_10 = 0.5 m).
   r.send_pose(0, 0.4, 9.8);
   CHECK_FALSE(r.core.started());
@@ -237,7 +237,7 @@ TEST_CASE("core: tracked obstacle velocity, waiting for it, stale") {
 }
 
 TEST_CASE("core: streamed obstacle set adds obstacles; too many gives zero") {
-  Rig r("", "");
+  Rig r("time_window = 60", "");  // mocap time jumps ahead of the fake clock
   safetrack::obstacle_set_t set;
   set.utime = utime_at(0);
   set.nobstacles = 1;

@@ -1,0 +1,157 @@
+// libFuzzer harness: the bridge's bounds-checked decoders (src/bridge_wire.hpp) against
+// lcm-gen's decode() of the same bytes. Properties, for each of the four input types:
+//   - the bridge's decoder never reads out of bounds (ASan) and never throws;
+//   - when it accepts a packet, lcm-gen's decode accepts it too, consumes every byte and
+//     yields the same field values (bit for bit);
+//   - when lcm-gen's decode consumes the whole packet, with every string NUL-terminated and
+//     non-empty-length and the counts within the bridge's capacities, the bridge accepts it.
+// lcm-gen's decode is only run on packets whose counts fit the packet (a forged count makes it
+// allocate without bound, the reason the bridge has its own decoders).
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <exception>
+#include <vector>
+
+#include "bridge_wire.hpp"
+#include "safetrack/mocap_frame_t.hpp"
+#include "safetrack/mocap_pose_t.hpp"
+#include "safetrack/obstacle_set_t.hpp"
+#include "safetrack/reference_t.hpp"
+
+namespace w = safetrack_bridge::wire;
+
+namespace {
+
+constexpr int kCapacity = 16;
+
+[[noreturn]] void fail(const char* what) {
+  std::fprintf(stderr, "fuzz_wire: %s\n", what);
+  std::abort();
+}
+bool same(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+bool same_body(const w::BodySample& a, const safetrack::mocap_pose_t& b) {
+  if (a.utime != b.utime || a.seq != b.seq || a.body != std::string_view(b.body) ||
+      a.valid != (b.valid != 0))
+    return false;
+  for (int i = 0; i < 3; ++i)
+    if (!same(a.position[i], b.position[i])) return false;
+  for (int i = 0; i < 4; ++i)
+    if (!same(a.orientation[i], b.orientation[i])) return false;
+  return true;
+}
+std::int32_t be32(const std::uint8_t* p) {
+  return static_cast<std::int32_t>(std::uint32_t(p[0]) << 24 | std::uint32_t(p[1]) << 16 |
+                                   std::uint32_t(p[2]) << 8 | std::uint32_t(p[3]));
+}
+//! lcm-gen decode into m; true when it consumed exactly `size` bytes (exceptions: false).
+template <class T>
+bool lcm_decode(T& m, const std::uint8_t* data, std::size_t size) {
+  try {
+    return m.decode(data, 0, static_cast<int>(size)) == static_cast<int>(size);
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+//! Whether every LCM string in the packet would satisfy the bridge (length >= 1, NUL last):
+//! approximated by re-encoding lcm-gen's result and comparing the bytes.
+template <class T>
+bool reencodes(const T& m, const std::uint8_t* data, std::size_t size) {
+  std::vector<std::uint8_t> out(size + 64);
+  const int n = m.encode(out.data(), 0, static_cast<int>(out.size()));
+  return n == static_cast<int>(size) && std::memcmp(out.data(), data, size) == 0;
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  if (size < 1 || size > 4096) return 0;
+  // Byte 0 selects the type; the rest is the packet, with the type's fingerprint forced in
+  // when byte 0 is even (so that most inputs get past the fingerprint).
+  const int type = data[0] % 4;
+  std::vector<std::uint8_t> pkt(data + 1, data + size);
+  std::int64_t hash = 0;
+  switch (type) {
+    case 0: hash = safetrack::mocap_frame_t::getHash(); break;
+    case 1: hash = safetrack::mocap_pose_t::getHash(); break;
+    case 2: hash = safetrack::obstacle_set_t::getHash(); break;
+    default: hash = safetrack::reference_t::getHash(); break;
+  }
+  if ((data[0] & 4) == 0 && pkt.size() >= 8)
+    for (int i = 0; i < 8; ++i) pkt[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(static_cast<std::uint64_t>(hash) >> (56 - 8 * i));
+  const std::uint8_t* p = pkt.data();
+  const std::size_t n = pkt.size();
+
+  if (type == 0) {
+    std::int64_t utime = 0, seq = 0;
+    w::BodySample bodies[kCapacity];
+    int count = -1;
+    const bool ours = w::decode_mocap_frame(p, n, hash, utime, seq, bodies, kCapacity, count);
+    // nbodies at offset 24; each body takes at least 78 bytes.
+    const bool count_fits = n >= 28 && be32(p + 24) >= 0 &&
+                            static_cast<std::size_t>(be32(p + 24)) <= n / 78;
+    if (!count_fits) {
+      if (ours) fail("frame accepted with a count that cannot fit the packet");
+      return 0;
+    }
+    safetrack::mocap_frame_t m;
+    const bool theirs = lcm_decode(m, p, n);
+    if (ours) {
+      if (!theirs) fail("frame: bridge accepts, lcm-gen rejects");
+      if (m.utime != utime || m.seq != seq || m.nbodies != count) fail("frame: header differs");
+      for (int i = 0; i < count; ++i)
+        if (!same_body(bodies[i], m.bodies[static_cast<std::size_t>(i)])) fail("frame: body differs");
+    } else if (theirs && m.nbodies <= kCapacity && reencodes(m, p, n)) {
+      fail("frame: lcm-gen accepts a well-formed packet the bridge rejects");
+    }
+  } else if (type == 1) {
+    w::BodySample b;
+    const bool ours = w::decode_mocap_pose(p, n, hash, b);
+    safetrack::mocap_pose_t m;
+    const bool theirs = lcm_decode(m, p, n);
+    if (ours) {
+      if (!theirs) fail("pose: bridge accepts, lcm-gen rejects");
+      if (!same_body(b, m)) fail("pose: fields differ");
+    } else if (theirs && reencodes(m, p, n)) {
+      fail("pose: lcm-gen accepts a well-formed packet the bridge rejects");
+    }
+  } else if (type == 2) {
+    std::int64_t utime = 0;
+    w::ObstacleSample obs[kCapacity];
+    int count = -1;
+    const bool ours = w::decode_obstacle_set(p, n, hash, utime, obs, kCapacity, count);
+    const bool count_fits = n >= 20 && be32(p + 16) >= 0 &&
+                            static_cast<std::size_t>(be32(p + 16)) <= n / 61;
+    if (!count_fits) {
+      if (ours) fail("obstacle set accepted with a count that cannot fit the packet");
+      return 0;
+    }
+    safetrack::obstacle_set_t m;
+    const bool theirs = lcm_decode(m, p, n);
+    if (ours) {
+      if (!theirs) fail("obstacles: bridge accepts, lcm-gen rejects");
+      if (m.utime != utime || m.nobstacles != count) fail("obstacles: header differs");
+      for (int i = 0; i < count && i < kCapacity; ++i) {
+        const auto& a = obs[i];
+        const auto& o = m.obstacles[static_cast<std::size_t>(i)];
+        if (a.name != std::string_view(o.name) || !same(a.position[0], o.position[0]) ||
+            !same(a.position[1], o.position[1]) || !same(a.velocity[0], o.velocity[0]) ||
+            !same(a.velocity[1], o.velocity[1]) || !same(a.radius, o.radius) ||
+            !same(a.margin, o.margin) || !same(a.beta, o.beta))
+          fail("obstacles: an obstacle differs");
+      }
+    } else if (theirs && reencodes(m, p, n)) {
+      fail("obstacles: lcm-gen accepts a well-formed packet the bridge rejects");
+    }
+  } else {
+    w::ReferenceSampleMsg r;
+    const bool ours = w::decode_reference(p, n, hash, r);
+    safetrack::reference_t m;
+    const bool theirs = lcm_decode(m, p, n);
+    if (ours != theirs) fail("reference: bridge and lcm-gen disagree");
+    if (ours && (r.utime != m.utime || !same(r.position[0], m.position[0]) || !same(r.position[1], m.position[1]) ||
+                 !same(r.velocity[0], m.velocity[0]) || !same(r.velocity[1], m.velocity[1])))
+      fail("reference: fields differ");
+  }
+  return 0;
+}

@@ -10,7 +10,9 @@ else()
   set(SAFETRACK_IS_TOP_LEVEL OFF)
 endif()
 
-option(SAFETRACK_BUILD_TESTS "Build the C++ unit/property tests" ${SAFETRACK_IS_TOP_LEVEL})
+# Off by default, so that a plain `cmake -S . -B build && cmake --install build` needs only Eigen
+# (the tests need doctest; .ci/dev.sh turns them on).
+option(SAFETRACK_BUILD_TESTS "Build the C++ unit/property tests (needs doctest)" OFF)
 option(SAFETRACK_BUILD_PYTHON "Build the pybind11 extension module" OFF)
 option(SAFETRACK_BUILD_BENCHMARKS "Build the Google Benchmark micro-benchmarks" OFF)
 # The LCM bridge (src/): on by default in a wheel build, so that `pip install .` installs it.
@@ -38,7 +40,14 @@ endif()
 include(GNUInstallDirs)
 
 if(NOT TARGET Eigen3::Eigen)
-  find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+  find_package(Eigen3 3.3 NO_MODULE)
+  if(NOT Eigen3_FOUND)
+    message(FATAL_ERROR
+      "safetrack needs Eigen >= 3.3 (headers and its CMake config). Debian/Ubuntu: "
+      "apt-get install libeigen3-dev; Fedora: dnf install eigen3-devel; macOS: brew install eigen; "
+      "conda: conda install -c conda-forge eigen. Or pass -DEigen3_DIR=<dir with "
+      "Eigen3Config.cmake> (to pip: --config-settings=cmake.define.Eigen3_DIR=<dir>).")
+  endif()
 endif()
 
 # Warning flags for targets built inside this project (never exported).

@@ -5,6 +5,7 @@
 #   bash .ci/dev.sh run     # setup + safetrack reproduce (the paper scenario) into out/paper
 #   bash .ci/dev.sh test    # setup + C++ tests + install/consumer check + ruff + pytest
 #   bash .ci/dev.sh bench   # setup + C++ and Python benchmarks
+#   bash .ci/dev.sh docs    # setup + the documentation site (Sphinx) -> build/docs
 #
 # Environment: CI=true raises the randomized test count to 1e6;
 # SAFETRACK_TEST_SEED overrides the test seed; BENCH_REPETITIONS (default 3).
@@ -215,6 +216,13 @@ test_python() {
   fi
 }
 
+build_docs() {
+  log "Building the documentation site (Sphinx, warnings are errors) -> build/docs"
+  rm -rf "$ROOT/build/docs"
+  "$PY" -m sphinx -b html -W --keep-going -q "$ROOT/docs" "$ROOT/build/docs"
+  info "open build/docs/index.html"
+}
+
 # ------------------------------------------------------------- commands ----
 
 cmd_setup() { setup; log "Setup complete"; }
@@ -230,8 +238,11 @@ cmd_test() {
   test_cpp
   test_consumer
   test_python
+  build_docs
   log "All checks passed"
 }
+
+cmd_docs() { setup; build_docs; }
 
 cmd_bench() {
   setup
@@ -255,7 +266,7 @@ cmd_bench() {
 }
 
 usage() {
-  echo "usage: bash .ci/dev.sh setup|run|test|bench [args...]" >&2
+  echo "usage: bash .ci/dev.sh setup|run|test|bench|docs [args...]" >&2
   exit 2
 }
 
@@ -266,5 +277,6 @@ case "$cmd" in
   run)   cmd_run "$@" ;;
   test)  cmd_test "$@" ;;
   bench) cmd_bench "$@" ;;
+  docs)  cmd_docs "$@" ;;
   *)     usage ;;
 esac

@@ -149,7 +149,11 @@ endif()
 if(_safetrack_pyver)
   list(APPEND _safetrack_rpath "$ORIGIN/../lib/${_safetrack_pyver}/site-packages/lib")
 endif()
-list(APPEND _safetrack_rpath "${SAFETRACK_LCM_LIBDIR}")
+# The build-time LCM directory only outside a wheel build: in an isolated pip build it is a
+# temporary directory that is gone after the install (the $ORIGIN entries find the runtime lcm).
+if(NOT DEFINED SKBUILD)
+  list(APPEND _safetrack_rpath "${SAFETRACK_LCM_LIBDIR}")
+endif()
 list(REMOVE_DUPLICATES _safetrack_rpath)
 set_target_properties(safetrack-bridge PROPERTIES INSTALL_RPATH "${_safetrack_rpath}")
 message(STATUS "safetrack: safetrack-bridge install RPATH: ${_safetrack_rpath}")

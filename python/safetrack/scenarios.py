@@ -61,6 +61,14 @@ METHOD_NAMES: tuple[str, ...] = ("proposed", "inflexible", "no_filter")
 #: The preset that is the file's [controller] table itself.
 BASE_PRESET = "paper"
 
+#: The preset every tool uses when none is named (simulate, hil, campaign, the bridge).
+DEFAULT_PRESET = "robust"
+
+#: Keyword arguments of ``Scenario.simulate`` that are simulation options, not parameters.
+SIMULATION_OPTIONS: tuple[str, ...] = (
+    "t0", "t_final", "dt", "integrator", "substeps", "record_every", "stop_on",
+)
+
 #: Top-level tables reserved for other consumers (the LCM bridge): passed through unvalidated
 #: in :attr:`Scenario.extra`.
 RESERVED_TABLES: tuple[str, ...] = ("lcm", "bridge")
@@ -138,6 +146,34 @@ class Scenario:
         out = params.copy()
         out.method = method_from_name(method)
         return out
+
+    def simulate(
+        self, preset: str = DEFAULT_PRESET, method: str | Method = "proposed", **overrides: Any
+    ) -> Any:
+        """Run this scenario with preset ``preset`` and return the ``SimulationResult``.
+
+        ``overrides`` are simulation options (``dt``, ``t_final``, ``t0``, ``integrator``,
+        ``substeps``, ``record_every``, ``stop_on``; default: the scenario's) or fields of
+        ``ControllerParams`` set on a copy of the preset (``iota=8.0``, ``u_max=2.0``). An
+        unknown name raises ``ValueError`` naming it; a bad value raises ``ValueError`` naming
+        the parameter, its value and the allowed range.
+        """
+        from ._core import simulate as _simulate
+
+        params = self.preset(preset, method)
+        options: dict[str, Any] = {"t0": self.t0, "t_final": self.t_final, "dt": self.dt}
+        for key, value in overrides.items():
+            if key in SIMULATION_OPTIONS:
+                options[key] = value
+            elif not key.startswith("_") and hasattr(params, key):
+                setattr(params, key, value)
+            else:
+                names = [*SIMULATION_OPTIONS, *(n for n in dir(params) if not n.startswith("_"))]
+                raise ValueError(
+                    f"simulate(): {key!r} is neither a simulation option nor a controller "
+                    f"parameter{_did_you_mean(key, names)}"
+                )
+        return _simulate(params, self.reference, self.obstacles, self.initial_pose, **options)
 
 
 def method_from_name(method: str | Method) -> Method:

@@ -379,3 +379,31 @@ def test_other_reference_types(tmp_path: Path) -> None:
                            "positions = [[0.4, -0.2], [0.4, 1.4]]\n")
     with pytest.raises(ScenarioError, match=r": reference: .*"):
         load_scenario(_write(tmp_path, bad, "sampled_bad.toml"))
+
+
+def test_scenario_simulate_runs_a_preset_with_overrides() -> None:
+    import safetrack as st
+
+    scenario = st.load_scenario("experiment")
+    base = scenario.simulate(t_final=5.0)
+    assert base.completed and base.t[-1] == pytest.approx(5.0 - scenario.dt)
+    # Same as calling simulate by hand with the default preset.
+    by_hand = st.simulate(scenario.preset(st.scenarios.DEFAULT_PRESET), scenario.reference,
+                          scenario.obstacles, scenario.initial_pose, t0=scenario.t0,
+                          t_final=5.0, dt=scenario.dt)
+    np.testing.assert_array_equal(base.x, by_hand.x)
+    slow = scenario.simulate(t_final=5.0, u_max=0.05)
+    assert np.max(np.abs(slow.u)) <= 0.05 + 1e-12
+    assert np.max(np.abs(base.u)) > 0.05
+
+
+def test_scenario_simulate_rejects_unknown_and_bad_overrides() -> None:
+    import safetrack as st
+
+    scenario = st.load_scenario("experiment")
+    with pytest.raises(ValueError, match="'iot'.*did you mean 'iota'"):
+        scenario.simulate(iot=3.0)
+    with pytest.raises(ValueError, match="iota = 0.5 is out of range"):
+        scenario.simulate(iota=0.5, t_final=1.0)
+    with pytest.raises(ValueError, match="preset 'nope' is unknown"):
+        scenario.simulate(preset="nope")

@@ -4,7 +4,7 @@
 //!   eta_ir' = -(Lam_i / Lam_ir) (-kappa_i eta_ir + tau_ir),  eta_il' = (Lam_i / Lam_il)(-kappa_i eta_il + tau_il)
 //!   -(Lam_i / Lam_ir) = S / (e_i + ebar_il) > 0,  Lam_i / Lam_il = S / (ebar_ir - e_i) > 0
 //!   tau = 0.5 (sign(r) + 1)(exp(r / (d_o - R_o)) - 1),  r = iota R_o - d_o
-//! Updated with the exact solution for frozen gain c and input tau (ERRATA.md):
+//! Updated with the exact solution for frozen gain c and input tau (docs/derivations.md#choice-exact-eta):
 //!   eta(t + dt) = eta e^(-c kappa dt) + (tau / kappa)(1 - e^(-c kappa dt)),
 //! stable for any dt and never negative.
 

@@ -3,7 +3,7 @@
 //! Position-heading control barrier function, eqs. (9)-(10), and its constraint row for QP (11).
 //!   h_o  = |p - p_o|^2 - beta_o cos^2(phi - phi_o) - (R_o + rho_o)^2,  phi_o = atan2(yo-y, xo-x)
 //!   h_o' = 2 (p - p_o).(p' - p_o') + beta_o sin(2 (phi - phi_o)) (w - phi_o')
-//! h_o' + alpha h_o >= 0  <=>  A_o w <= b_o with (ERRATA.md; the printed A has the wrong sign)
+//! h_o' + alpha h_o >= 0  <=>  A_o w <= b_o with (docs/derivations.md#cbf-derivative; the printed A has the wrong sign)
 //!   A_o = -beta_o sin(2 (phi - phi_o))
 //!   b_o = 2 (p - p_o).(p' - p_o') - beta_o sin(2 (phi - phi_o)) phi_o' + alpha h_o
 

@@ -7,7 +7,7 @@
 //! status bits (status.hpp); diagnostics() exposes every intermediate signal of the last step.
 //!
 //! Timing: step(t, ...) computes the command from the state at t (eta(t)) and then advances eta
-//! exactly over the hold interval dt to t + dt (ERRATA, "Auxiliary system"). The next call is
+//! exactly over the hold interval dt to t + dt (docs/derivations.md#sampled-time). The next call is
 //! expected at t + dt; eta is the value for that time whatever t the next call passes.
 
 #include <algorithm>

@@ -1,6 +1,6 @@
 #pragma once
 //! \file guidance.hpp
-//! Desired guidance laws, eq. (8), with u = u* substituted (Assumption 1; ERRATA.md):
+//! Desired guidance laws, eq. (8), with u = u* substituted (Assumption 1; docs/derivations.md#guidance-laws):
 //!   A  = (L1 zeta_1 + Lam_1r e_1r' + Lam_1l e_1l') / Lam_1 + xd' cos(phi_d) + yd' sin(phi_d)
 //!        + kappa_1 (eta_1r - eta_1l) + tau_1l - tau_1r
 //!   u* = A / cos(e2)                       (exact form, default)

@@ -1,6 +1,6 @@
 #pragma once
 //! \file tracking_errors.hpp
-//! Tracking errors, eq. (2), and their time derivatives (ERRATA.md, "Model and tracking errors").
+//! Tracking errors, eq. (2), and their time derivatives (docs/derivations.md#tracking-errors).
 
 #include <cmath>
 
@@ -33,7 +33,7 @@ inline double reference_radial_speed(double phi_d, const Vec2& v_d) {
   return v_d.x() * std::cos(phi_d) + v_d.y() * std::sin(phi_d);
 }
 
-//! e1' = xd' cos(phi_d) + yd' sin(phi_d) - u cos(e2) [m/s] (ERRATA; the text drops a square).
+//! e1' = xd' cos(phi_d) + yd' sin(phi_d) - u cos(e2) [m/s] (docs/derivations.md#tracking-errors: the text drops a square).
 inline double e1_dot(double phi_d, double e2, const Vec2& v_d, double u) {
   return reference_radial_speed(phi_d, v_d) - u * std::cos(e2);
 }

@@ -1,4 +1,4 @@
-// Closed-loop identities of the controller (ERRATA.md, "Guidance laws"): with u = u* and w = w_opt,
+// Closed-loop identities of the controller (docs/derivations.md#closed-loop): with u = u* and w = w_opt,
 //   zeta_1' = -L1 zeta_1   and   zeta_2' = -L2 zeta_2 + Lam_2 (w* - w_opt)        (eq. 12)
 // checked (a) analytically from the diagnostics, zeta' = Lam e' + Lam_r (e_r' + eta_r') +
 // Lam_l (e_l' + eta_l'), and (b) by central differences in continuous time (pose moved with the
@@ -326,7 +326,7 @@ TEST_CASE("closed loop: eq. (12) holds at random states (analytic and finite dif
     for (int i = 0; i < 2; ++i) {
       const ErrorSignals& s = d.err[i];
       const double kappa = i == 0 ? P.kappa_1 : P.kappa_2;
-      // The cancellation of ERRATA (7): Lam_r eta_r' + Lam_l eta_l' = Lam (kappa (eta_r - eta_l) + tau_l - tau_r).
+      // The cancellation of eq. (7) (docs/derivations.md#auxiliary-system): Lam_r eta_r' + Lam_l eta_l' = Lam (kappa (eta_r - eta_l) + tau_l - tau_r).
       const double lhs = s.transform.lam_r * s.eta_r_dot + s.transform.lam_l * s.eta_l_dot;
       const double rhs = s.transform.lam * (kappa * (s.eta_r - s.eta_l) + s.tau_l - s.tau_r);
       ST_LOOP_CHECK(fails, std::abs(lhs - rhs) <= 1e-9 * (std::abs(lhs) + std::abs(rhs) + 1e-12),

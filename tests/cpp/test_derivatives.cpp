@@ -1,4 +1,4 @@
-// Finite-difference checks of every analytic derivative in safetrack (ERRATA.md is the spec):
+// Finite-difference checks of every analytic derivative in safetrack (docs/derivations.md is the spec):
 // tracking errors (2), performance functions (3), the transformation (6), the CBF (9)-(10), the
 // auxiliary system (7), trajectories, wheel maps and the unicycle integrators (1).
 #include <doctest/doctest.h>
@@ -65,7 +65,7 @@ TEST_CASE("tracking errors: e1', phi_d', e2' equal central differences along the
                   "phi_d' fd=" << fd_phid << " analytic=" << an_phid << " e1=" << te.e1);
     ST_LOOP_CHECK(fails, std::abs(fd_e2 - an_e2) <= 1e-6 * scale,
                   "e2' fd=" << fd_e2 << " analytic=" << an_e2);
-    // The equivalent ERRATA form with the square: v_rad - u + 2 u sin^2(e2 / 2).
+    // The equivalent form with the square (docs/derivations.md#tracking-errors): v_rad - u + 2 u sin^2(e2 / 2).
     const double s2 = std::sin(0.5 * te.e2);
     const double an_sq = reference_radial_speed(te.phi_d, vd) - u + 2 * u * s2 * s2;
     ST_LOOP_CHECK(fails, std::abs(an_sq - an_e1) <= 1e-12 * scale, "squared form " << an_sq);
@@ -134,7 +134,7 @@ TEST_CASE("performance function: rho', e_ir', e_il' equal central differences (s
   CHECK(fails == 0);
 }
 
-TEST_CASE("performance function: the band at t0 and as t -> inf (ERRATA, eq. 3)") {
+TEST_CASE("performance function: the band at t0 and as t -> inf (docs/derivations.md#performance-functions)") {
   PerformanceParams p{13.0, 0.5, 0.2, 0.6, 0.3};
   // s = +1: band ((1 - delta_l) rho_0 - rho_inf, (1 + delta_r) rho_0 - rho_inf).
   InflexibleBounds b = inflexible_bounds(p, 1.0, 0.0);

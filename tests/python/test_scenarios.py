@@ -59,7 +59,7 @@ def test_paper_preset_is_section_a() -> None:
     assert sc.params == p
     # The file's values equal the library defaults (the paper's section A values) ...
     assert p == st.ControllerParams()
-    # ... and each one is the value the paper (and ERRATA.md) gives.
+    # ... and each one is the value the paper (docs/derivations.md#paper-scenario) gives.
     assert (p.perf_1.rho_0, p.perf_1.rho_inf, p.perf_1.mu) == (13.0, 0.5, 0.2)
     assert (p.perf_2.rho_0, p.perf_2.rho_inf, p.perf_2.mu) == (1.0, 0.1, 0.2)  # mu_2 fixed
     for perf in (p.perf_1, p.perf_2):

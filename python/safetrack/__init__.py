@@ -61,6 +61,7 @@ from ._core import (
     unicycle_derivative,
     wrap_angle,
 )
+from .funnels import admissible_rho_0, fit_initial_funnels
 from .scenarios import Scenario, ScenarioError, list_scenarios, load_scenario
 
 __version__: str = _core.__version__
@@ -130,6 +131,7 @@ __all__ = [
     "Transformed",
     "WheelCommand",
     "__version__",
+    "admissible_rho_0",
     "auxiliary_gains",
     "cbf_h_dot",
     "cbf_row",
@@ -137,6 +139,7 @@ __all__ = [
     "eta_rate",
     "eta_step_exact",
     "filter_angular_speed",
+    "fit_initial_funnels",
     "guidance_feedback",
     "inflexible_bounds",
     "initial_sign",

@@ -5,6 +5,7 @@
 #   bash .ci/dev.sh run     # setup + safetrack reproduce (the paper scenario) into out/paper
 #   bash .ci/dev.sh test    # setup + C++ tests + install/consumer check + ruff + pytest
 #   bash .ci/dev.sh bench   # setup + C++ and Python benchmarks
+#   bash .ci/dev.sh docs    # setup + the documentation site (Sphinx) -> build/docs
 #   bash .ci/dev.sh sanitize  # C++ tests under ASan + UBSan (clang-14; installs it if missing)
 #   bash .ci/dev.sh fuzz [S]  # the libFuzzer harnesses of tests/fuzz, S seconds each (default 300)
 #
@@ -322,6 +323,13 @@ test_hardening() {
   run_fuzzers "${FUZZ_SECONDS:-20}"
 }
 
+build_docs() {
+  log "Building the documentation site (Sphinx, warnings are errors) -> build/docs"
+  rm -rf "$ROOT/build/docs"
+  "$PY" -m sphinx -b html -W --keep-going -q "$ROOT/docs" "$ROOT/build/docs"
+  info "open build/docs/index.html"
+}
+
 # ------------------------------------------------------------- commands ----
 
 cmd_setup() { setup; log "Setup complete"; }
@@ -338,8 +346,12 @@ cmd_test() {
   test_consumer
   test_python
   test_hardening
+  build_docs
   log "All checks passed"
 }
+
+cmd_docs() { setup; build_docs; }
+
 
 cmd_sanitize() {
   setup
@@ -379,7 +391,7 @@ cmd_bench() {
 }
 
 usage() {
-  echo "usage: bash .ci/dev.sh setup|run|test|bench|sanitize|fuzz [args...]" >&2
+  echo "usage: bash .ci/dev.sh setup|run|test|bench|docs|sanitize|fuzz [args...]" >&2
   exit 2
 }
 
@@ -392,5 +404,6 @@ case "$cmd" in
   bench) cmd_bench "$@" ;;
   sanitize) cmd_sanitize "$@" ;;
   fuzz)  cmd_fuzz "$@" ;;
+  docs)  cmd_docs "$@" ;;
   *)     usage ;;
 esac

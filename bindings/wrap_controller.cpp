@@ -270,14 +270,19 @@ void wrap_controller(py::module_& m) {
   ctl.def(
       "step",
       [](Controller& c, double t, const safetrack::Pose& pose, const Vec2In& p_d,
-         const Vec2In& v_d, const ObstaclesIn& obstacles, double dt) {
-        return c.step(t, pose, ReferenceSample{p_d.v, v_d.v}, obstacles.span(), dt);
+         const Vec2In& v_d, const py::object& obstacles, double dt) {
+        // None is refused: a missing obstacle list must not give an unfiltered command.
+        if (obstacles.is_none())
+          throw py::type_error("Controller.step: obstacles = None; pass [] (or ()) for no obstacles");
+        const ObstaclesIn in = obstacles.cast<ObstaclesIn>();
+        return c.step(t, pose, ReferenceSample{p_d.v, v_d.v}, in.span(), dt);
       },
       py::arg("t"), py::arg("pose"), py::arg("p_d"), py::arg("v_d"), py::arg("obstacles"),
       py::arg("dt"),
       "One control step at t [s] with hold interval dt [s] > 0: evaluate() then advance(dt). "
-      "pose [x, y, phi]; p_d [m], v_d [m/s]; obstacles at their current centres (None or [] "
-      "for none). Never raises.");
+      "pose [x, y, phi]; p_d [m], v_d [m/s]; obstacles at their current centres ([] for none; "
+      "None is a TypeError, so that a forgotten obstacle list never gives an unfiltered "
+      "command). Raises only for the argument types; the step itself never raises.");
   ctl.def(
       "evaluate",
       [](Controller& c, double t, const safetrack::Pose& pose, const Vec2In& p_d,

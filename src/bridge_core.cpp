@@ -233,7 +233,8 @@ void BridgeCore::on_robot(const wire::BodySample& b, std::int64_t utime, std::in
     return;
   }
   // Frames that never arrived (a gap in seq; a restart or a second source is not a gap).
-  if (last_seq_ != 0 && seq > last_seq_) counters_.missed_frames += std::min<std::int64_t>(seq - last_seq_ - 1, 1000);
+  if (last_seq_ != 0 && seq > last_seq_)
+    counters_.missed_frames += std::min<std::int64_t>(sat_sub(sat_sub(seq, last_seq_), 1), 1000);
   last_seq_ = seq;
   if (pose_sources_.observe(utime, seq)) {
     ++counters_.source_conflicts;

@@ -24,7 +24,7 @@ struct SimulationOptions {
   double t_final = 300.0; //!< end time [s], > t0
   double dt = 1e-3;       //!< control period (zero-order hold) [s], > 0
   Integrator integrator = Integrator::rk4;
-  int substeps = 1;       //!< plant integration steps per hold, >= 1
+  int substeps = 1;       //!< plant integration steps per hold, in [1, 100000]
   std::size_t record_every = 1;  //!< record every n-th step, >= 1
   //! Stop at the first step whose status has any of these bits (failure recorded).
   std::uint32_t stop_on = status::zero_command | status::bound_violation | status::e2_singular |
@@ -112,7 +112,7 @@ inline void validate(const SimulationOptions& o) {
   detail::require(std::isfinite(o.t_final) && o.t_final > o.t0, "t_final", o.t_final,
                   ("(t0 = " + detail::fmt(o.t0) + ", inf)").c_str());
   detail::require(detail::finite_pos(o.dt), "dt", o.dt, "(0, inf)");
-  detail::require(o.substeps >= 1, "substeps", o.substeps, "[1, inf)");
+  detail::require(o.substeps >= 1 && o.substeps <= 100000, "substeps", o.substeps, "[1, 100000]");
   detail::require(o.record_every >= 1, "record_every", static_cast<double>(o.record_every),
                   "[1, inf)");
   if ((o.t_final - o.t0) / o.dt > 1e9)

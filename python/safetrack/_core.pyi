@@ -1770,11 +1770,11 @@ class Controller:
         pose: numpy.typing.ArrayLike,
         p_d: numpy.typing.ArrayLike,
         v_d: numpy.typing.ArrayLike,
-        obstacles: collections.abc.Sequence[Obstacle] | None,
+        obstacles: collections.abc.Sequence[Obstacle],
         dt: typing.SupportsFloat | typing.SupportsIndex,
     ) -> Command:
         """
-        One control step at t [s] with hold interval dt [s] > 0: evaluate() then advance(dt). pose [x, y, phi]; p_d [m], v_d [m/s]; obstacles at their current centres (None or [] for none). Never raises.
+        One control step at t [s] with hold interval dt [s] > 0: evaluate() then advance(dt). pose [x, y, phi]; p_d [m], v_d [m/s]; obstacles at their current centres ([] for none; None is a TypeError, so that a forgotten obstacle list never gives an unfiltered command). Raises only for the argument types; the step itself never raises.
         """
     @property
     def diagnostics(self) -> Diagnostics:

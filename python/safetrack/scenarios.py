@@ -438,7 +438,10 @@ def _apply_controller(
         elif kind == "array4":
             params.tau_scale = rd.vector(value, kp, 4)
         elif kind == "int":
-            params.max_obstacles = rd.integer(value, kp)
+            n = rd.integer(value, kp)
+            if not 1 <= n <= 1_000_000:
+                rd.fail(kp, f"{n} is out of range; allowed: [1, 1000000]")
+            params.max_obstacles = n
         else:
             setattr(params, key, rd.number(value, kp, allow_inf=(kind == "number_or_inf")))
     return params
@@ -578,12 +581,34 @@ _TOP_LEVEL: tuple[str, ...] = (
 )  # fmt: skip
 
 
+#: Deepest nesting of tables / arrays a scenario file may have (the schema needs 4).
+MAX_DEPTH = 16
+
+
+def _check_depth(rd: _Reader, doc: Mapping[str, Any]) -> None:
+    """ScenarioError naming the key path when tables / arrays nest deeper than MAX_DEPTH
+    (iterative: a hostile file cannot exhaust the stack here or in an error message)."""
+    stack: list[tuple[Any, str, int]] = [(doc, "", 0)]
+    while stack:
+        value, path, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            rd.fail(path, f"nested deeper than {MAX_DEPTH} levels")
+        if isinstance(value, dict):
+            stack.extend((v, f"{path}.{k}" if path else str(k), depth + 1)
+                         for k, v in value.items())
+        elif isinstance(value, list):
+            stack.extend((v, f"{path}[{i}]", depth + 1) for i, v in enumerate(value))
+
+
 def _parse_text(text: str, source: Path) -> Scenario:
     rd = _Reader(source)
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{source}: invalid TOML: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(f"{source}: invalid TOML: nested too deeply") from None
+    _check_depth(rd, doc)
     rd.keys(doc, "", _TOP_LEVEL, ("scenario", "reference", "robot", "controller"))
 
     sc = rd.table(doc["scenario"], "scenario")

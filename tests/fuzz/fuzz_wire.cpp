@@ -62,6 +62,55 @@ bool reencodes(const T& m, const std::uint8_t* data, std::size_t size) {
   return n == static_cast<int>(size) && std::memcmp(out.data(), data, size) == 0;
 }
 
+//! lcm-gen's string decoder computes `len - 1` and assigns that many bytes: a length field of
+//! INT32_MIN overflows (UBSan reports it; found by this harness) and 0 or a negative length
+//! throws std::length_error. Those packets are malformed and the bridge rejects them; lcm-gen's
+//! decode is not run on them. This walks a packet of the given layout and says whether every
+//! string length field it reaches is >= 1 (a truncated packet: true, lcm-gen stops there).
+struct Walk {
+  const std::uint8_t* p;
+  std::size_t n, pos = 8;  // after the fingerprint
+  bool skip(std::size_t k) {
+    if (n - pos < k || pos > n) return false;
+    pos += k;
+    return true;
+  }
+  bool i32(std::int32_t& v) {
+    if (n - pos < 4 || pos > n) return false;
+    v = be32(p + pos);
+    pos += 4;
+    return true;
+  }
+  //! false: stop (truncated); sets bad on a length < 1.
+  bool string(bool& bad) {
+    std::int32_t len;
+    if (!i32(len)) return false;
+    if (len < 1) {
+      bad = true;
+      return false;
+    }
+    return skip(static_cast<std::size_t>(len));
+  }
+  bool body(bool& bad) { return skip(16) && string(bad) && skip(56 + 1); }
+};
+bool strings_ok(int type, const std::uint8_t* p, std::size_t n) {
+  Walk w{p, n};
+  bool bad = false;
+  std::int32_t count = 0;
+  if (type == 0) {
+    if (w.skip(16) && w.i32(count))
+      for (std::int32_t i = 0; i < count && w.body(bad); ++i) {
+      }
+  } else if (type == 1) {
+    w.body(bad);
+  } else if (type == 2) {
+    if (w.skip(8) && w.i32(count))
+      for (std::int32_t i = 0; i < count && w.string(bad) && w.skip(56); ++i) {
+      }
+  }
+  return !bad;
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
@@ -81,6 +130,19 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     for (int i = 0; i < 8; ++i) pkt[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(static_cast<std::uint64_t>(hash) >> (56 - 8 * i));
   const std::uint8_t* p = pkt.data();
   const std::size_t n = pkt.size();
+  if (!strings_ok(type, p, n)) {
+    // lcm-gen's decode would overflow / throw on it; the bridge must reject it.
+    bool ours = true;
+    std::int64_t utime = 0, seq = 0;
+    int count = 0;
+    w::BodySample bodies[kCapacity];
+    w::ObstacleSample obs[kCapacity];
+    if (type == 0) ours = w::decode_mocap_frame(p, n, hash, utime, seq, bodies, kCapacity, count);
+    else if (type == 1) ours = w::decode_mocap_pose(p, n, hash, bodies[0]);
+    else ours = w::decode_obstacle_set(p, n, hash, utime, obs, kCapacity, count);
+    if (ours) fail("a packet with a string length < 1 was accepted");
+    return 0;
+  }
 
   if (type == 0) {
     std::int64_t utime = 0, seq = 0;

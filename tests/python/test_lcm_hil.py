@@ -249,3 +249,55 @@ def test_ctrl_c_stops_everything_cleanly(tmp_path: Path) -> None:
     last = int(log.commands.status[-1]) >> lcmlog.BRIDGE_SHIFT
     assert last & lcmlog.BRIDGE_BITS["shutdown"]  # the bridge's final zero command is logged
     assert log.commands.u[-1] == 0.0 and log.commands.w[-1] == 0.0
+
+
+# ------------------------------------------------------------- under load (issue 9) ---
+
+
+class CpuHog:
+    """A busy process for the duration of a test (``python -c 'while 1: pass'``)."""
+
+    def __enter__(self) -> CpuHog:
+        self.proc = subprocess.Popen([sys.executable, "-c", "while 1: pass"])
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.proc.kill()
+        self.proc.wait(5.0)
+
+
+def hil_cli(out: Path, *args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "safetrack.cli_lcm", "hil", "--out", str(out),
+                           "--quiet", "--no-plots", "--lcm-url", udpm_url(free_udpm_port()),
+                           *args], capture_output=True, text=True, timeout=600)
+
+
+def test_lockstep_hil_under_cpu_load_equals_simulate(tmp_path: Path, scenario: Any) -> None:
+    """With another busy process on the machine, ``safetrack hil --lockstep`` (the arena waits
+    for each frame's command; the bridge's watchdog and time window follow the simulated
+    clock) completes, exits 0 saying so, and its run is still simulate's."""
+    duration = 6.0
+    with CpuHog():
+        r = hil_cli(tmp_path, "--lockstep", "--duration", str(duration))
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.strip().splitlines()[-1] == "hil: completed"
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["completed"] and summary["lost"] == 0
+    assert summary["watchdog_trips_during_run"] == 0
+    d = compare(summary, scenario, duration)
+    assert d["position"] < 1e-6, d
+    assert d["u"] < 1e-6, d
+
+
+def test_failed_hil_exits_nonzero_saying_why(tmp_path: Path) -> None:
+    """A run that fails (here: frames dropped so often that a 20 ms watchdog trips) exits 1
+    and its last line says why (today: exit 0)."""
+    with CpuHog():
+        r = hil_cli(tmp_path, "--duration", "2", "--dropout", "0.8", "--watchdog", "0.02")
+    assert r.returncode == 1, r.stderr
+    last = r.stderr.strip().splitlines()[-1]
+    assert last.startswith("hil: FAILED: ") and "watchdog trip" in last, last
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert not summary["completed"]
+    assert summary["watchdog_trips_during_run"] > 0
+    assert "late_ticks" in summary and "starved" in summary

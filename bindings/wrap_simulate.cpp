@@ -48,6 +48,11 @@ const ColumnInfo kScalarColumns[] = {
     {"w_opt", &SimulationResult::w_opt, "filtered w of QP (11) [rad/s]"},
     {"u", &SimulationResult::u, "applied surge speed [m/s]"},
     {"w", &SimulationResult::w, "applied angular speed [rad/s]"},
+    {"x_measured", &SimulationResult::x_measured, "x the controller saw [m] (sensing)"},
+    {"y_measured", &SimulationResult::y_measured, "y the controller saw [m] (sensing)"},
+    {"phi_measured", &SimulationResult::phi_measured, "heading the controller saw [rad]"},
+    {"e1_measured", &SimulationResult::e1_measured, "e1 the controller saw [m]"},
+    {"e2_measured", &SimulationResult::e2_measured, "e2 the controller saw [rad]"},
 };
 
 const ColumnInfo kObstacleColumns[] = {
@@ -144,6 +149,45 @@ SimulationResult set_state(const py::dict& d) {
 
 void wrap_simulate(py::module_& m) {
   using safetrack::Integrator;
+  using safetrack::SensorModel;
+  using safetrack::SensorParams;
+
+  py::class_<SensorParams> sp(
+      m, "SensorParams",
+      "Seeded pose sensor of simulate() (sensing.hpp): per control step the true pose plus "
+      "N(0, position_std^2) on x and y and N(0, heading_std^2) on phi, delivered delay_steps "
+      "steps late; a delivered frame is lost with probability drop_probability and the "
+      "controller keeps the last pose it received. Deterministic per seed (xoshiro256**).");
+  sp.def(py::init([](double position_std, double heading_std, int delay_steps,
+                     double drop_probability, std::uint64_t seed) {
+           SensorParams p{position_std, heading_std, delay_steps, drop_probability, seed};
+           safetrack::validate(p);
+           return p;
+         }),
+         py::kw_only(), py::arg("position_std") = 0.0, py::arg("heading_std") = 0.0,
+         py::arg("delay_steps") = 0, py::arg("drop_probability") = 0.0, py::arg("seed") = 0,
+         "Create and validate (ValueError naming the field, its value and the allowed range).");
+  def_value_type(
+      sp, "SensorParams",
+      field("position_std", &SensorParams::position_std, "std of measured x and y [m], >= 0"),
+      field("heading_std", &SensorParams::heading_std, "std of measured phi [rad], >= 0"),
+      field("delay_steps", &SensorParams::delay_steps, "delay [control steps], >= 0"),
+      field("drop_probability", &SensorParams::drop_probability,
+            "probability that a delivered frame is lost, [0, 1)"),
+      field("seed", &SensorParams::seed, "RNG seed (uint64)"));
+  sp.def(
+      "validate", [](const SensorParams& p) { safetrack::validate(p); },
+      "ValueError naming the field, its value and the allowed range.");
+
+  py::class_<SensorModel> sm(
+      m, "SensorModel",
+      "The sensor's state over one run (what simulate() uses): measure(true_pose) once per "
+      "control step, the first call being step 0.");
+  sm.def(py::init<const SensorParams&>(), py::arg("params"));
+  sm.def_property_readonly("params", &SensorModel::params, "the SensorParams");
+  sm.def("measure", &SensorModel::measure, py::arg("true_pose"),
+         "The pose the controller sees at this step, ndarray (3,).");
+  sm.def("restart", &SensorModel::restart, "Back to step 0 (the same measurements again).");
 
   py::class_<SimulationResult> sr(
       m, "SimulationResult",
@@ -226,7 +270,8 @@ void wrap_simulate(py::module_& m) {
       [](const safetrack::ControllerParams& params, const TrajectoryIn& reference,
          const ObstaclesIn& obstacles, const safetrack::Pose& initial_pose, double t_final,
          double dt, double t0, const std::variant<Integrator, std::string>& integrator,
-         int substeps, std::size_t record_every, std::optional<std::uint32_t> stop_on) {
+         int substeps, std::size_t record_every, std::optional<std::uint32_t> stop_on,
+         std::optional<SensorParams> sensing) {
         safetrack::SimulationOptions opt;
         opt.t0 = t0;
         opt.t_final = t_final;
@@ -235,6 +280,7 @@ void wrap_simulate(py::module_& m) {
         opt.substeps = substeps;
         opt.record_every = record_every;
         if (stop_on) opt.stop_on = *stop_on;
+        opt.sensing = sensing;
         // Copies taken with the GIL held; the C++ run releases it.
         const safetrack::ControllerParams p = params;
         const safetrack::Trajectory& ref = reference.value;  // already a copy
@@ -251,12 +297,14 @@ void wrap_simulate(py::module_& m) {
       py::kw_only(), py::arg("t_final") = defaults.t_final, py::arg("dt") = defaults.dt,
       py::arg("t0") = defaults.t0, py::arg("integrator") = defaults.integrator,
       py::arg("substeps") = defaults.substeps, py::arg("record_every") = defaults.record_every,
-      py::arg("stop_on") = py::none(),
+      py::arg("stop_on") = py::none(), py::arg("sensing") = py::none(),
       "Closed-loop simulation: the Controller as a zero-order hold at dt [s], the unicycle (1) "
       "integrated over each hold (Integrator.rk4 or .exact, `substeps` steps), "
       "constant-velocity obstacles (position is the centre at t = 0), every signal recorded "
       "every `record_every` steps. Stops at the first step whose status has a bit of stop_on "
-      "(None: zero_command | bound_violation | e2_singular | e1_floor; 0: never). ValueError "
+      "(None: zero_command | bound_violation | e2_singular | e1_floor; 0: never). `sensing` "
+      "(a SensorParams) makes the controller see measured poses; x, y, phi, e1, e2 stay the "
+      "true ones and x_measured ... e2_measured record what it saw. ValueError "
       "for invalid parameters, options, obstacles or an initial state outside the funnels. The "
       "GIL is released during the run.");
 }

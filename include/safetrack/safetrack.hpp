@@ -18,4 +18,5 @@
 #include "safetrack/controller.hpp"
 #include "safetrack/trajectory.hpp"
 #include "safetrack/wheels.hpp"
+#include "safetrack/sensing.hpp"
 #include "safetrack/simulator.hpp"

@@ -6,12 +6,14 @@
 
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "safetrack/controller.hpp"
 #include "safetrack/obstacle.hpp"
+#include "safetrack/sensing.hpp"
 #include "safetrack/trajectory.hpp"
 #include "safetrack/unicycle.hpp"
 
@@ -29,6 +31,8 @@ struct SimulationOptions {
   //! Stop at the first step whose status has any of these bits (failure recorded).
   std::uint32_t stop_on = status::zero_command | status::bound_violation | status::e2_singular |
                           status::e1_floor;
+  //! Pose sensor (sensing.hpp): the controller sees its measurements; none = the true pose.
+  std::optional<SensorParams> sensing;
 };
 
 //! Recorded signals; row k is the state at t[k] and the command held on [t[k], t[k] + dt).
@@ -41,6 +45,8 @@ struct SimulationResult {
   std::vector<double> e2_upper_inflexible, e2_lower_inflexible;
   std::vector<double> eta_1r, eta_1l, eta_2r, eta_2l, zeta_1, zeta_2, tau;
   std::vector<double> u_star, w_star, w_opt, u, w;
+  //! The pose and errors the controller saw (= x, y, phi, e1, e2 without a sensor).
+  std::vector<double> x_measured, y_measured, phi_measured, e1_measured, e2_measured;
   std::vector<std::uint32_t> status;
   std::vector<double> h, distance, cbf_a, cbf_b;  //!< per obstacle
   std::vector<std::uint8_t> active;               //!< per obstacle
@@ -64,17 +70,26 @@ struct SimulationResult {
     return {&t, &x, &y, &phi, &e1, &e2, &phi_d, &e1_upper, &e1_lower, &e2_upper, &e2_lower,
             &e1_upper_inflexible, &e1_lower_inflexible, &e2_upper_inflexible,
             &e2_lower_inflexible, &eta_1r, &eta_1l, &eta_2r, &eta_2l, &zeta_1, &zeta_2, &tau,
-            &u_star, &w_star, &w_opt, &u, &w};
+            &u_star, &w_star, &w_opt, &u, &w,
+            &x_measured, &y_measured, &phi_measured, &e1_measured, &e2_measured};
   }
 
-  void record(const Pose& p, const Diagnostics& d) {
+  //! `p` the true pose, `seen` the pose the controller saw; `truth` the true errors when they
+  //! differ from the controller's (a sensor), else null.
+  void record(const Pose& p, const Diagnostics& d, const Pose& seen = {},
+              const TrackingErrors* truth = nullptr) {
     t.push_back(d.t);
     x.push_back(p.x);
     y.push_back(p.y);
     phi.push_back(p.phi);
-    e1.push_back(d.err[0].e);
-    e2.push_back(d.err[1].e);
-    phi_d.push_back(d.phi_d);
+    e1.push_back(truth ? truth->e1 : d.err[0].e);
+    e2.push_back(truth ? truth->e2 : d.err[1].e);
+    phi_d.push_back(truth ? truth->phi_d : d.phi_d);
+    x_measured.push_back(truth ? seen.x : p.x);
+    y_measured.push_back(truth ? seen.y : p.y);
+    phi_measured.push_back(truth ? seen.phi : p.phi);
+    e1_measured.push_back(d.err[0].e);
+    e2_measured.push_back(d.err[1].e);
     e1_upper.push_back(d.err[0].ebar_r);
     e1_lower.push_back(-d.err[0].ebar_l);
     e2_upper.push_back(d.err[1].ebar_r);
@@ -115,6 +130,7 @@ inline void validate(const SimulationOptions& o) {
   detail::require(o.substeps >= 1, "substeps", o.substeps, "[1, inf)");
   detail::require(o.record_every >= 1, "record_every", static_cast<double>(o.record_every),
                   "[1, inf)");
+  if (o.sensing) validate(*o.sensing);
   if ((o.t_final - o.t0) / o.dt > 1e9)
     throw std::invalid_argument("(t_final - t0) / dt = " + detail::fmt((o.t_final - o.t0) / o.dt) +
                                 " steps is out of range; allowed: [1, 1e9]");
@@ -145,15 +161,36 @@ inline SimulationResult simulate(const ControllerParams& params, const Trajector
 
   Pose pose = initial;
   move_obstacles(opt.t0);
-  res.reset_report = ctrl.reset(opt.t0, pose, reference.sample(opt.t0), now);
+  std::optional<SensorModel> sensor;
+  Pose seen = pose;
+  if (opt.sensing) {
+    sensor.emplace(*opt.sensing);
+    seen = sensor->measure(pose);  // frame 0: reset and the first step
+  }
+  res.reset_report = ctrl.reset(opt.t0, seen, reference.sample(opt.t0), now);
   res.completed = true;
   const double h = opt.dt / opt.substeps;
   for (std::size_t k = 0; k < steps; ++k) {
     const double t = opt.t0 + static_cast<double>(k) * opt.dt;
     move_obstacles(t);
-    const Command c = ctrl.step(t, pose, reference.sample(t), now, opt.dt);
+    // With a sensor the controller sees `seen`; the record keeps the true pose and errors.
+    if (sensor && k > 0) seen = sensor->measure(pose);
+    const ReferenceSample ref = reference.sample(t);
+    const Command c = ctrl.step(t, sensor ? seen : pose, ref, now, opt.dt);
     const bool stop = (c.status & opt.stop_on) != 0;
-    if (k % opt.record_every == 0 || stop) res.record(pose, ctrl.diagnostics());
+    if (k % opt.record_every == 0 || stop) {
+      const Diagnostics& d = ctrl.diagnostics();
+      if (!sensor) {
+        res.record(pose, d);
+      } else {
+        TrackingErrors truth = tracking_errors(pose, ref.position);
+        if (truth.e1 < p.e1_min) {  // phi_d undefined there: the controller's held value
+          truth.phi_d = d.phi_d;
+          truth.e2 = wrap_angle(truth.phi_d - pose.phi);
+        }
+        res.record(pose, d, seen, &truth);
+      }
+    }
     res.steps = k + 1;
     if (stop) {
       res.completed = false;

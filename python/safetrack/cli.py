@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from . import _core, cli_lcm
+from .campaign import cli as campaign_cli
 from .metrics import json_float, run_metrics
 from .scenarios import METHOD_NAMES, SCENARIOS, Scenario, closest_approaches, get_scenario
 
@@ -111,6 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--no-progress", dest="progress", action="store_false",
                      help="no progress bar on stderr")
     cli_lcm.register(sub)  # arena, hil, plot-log (LCM)
+    campaign_cli.register(sub)  # campaign
     return parser
 
 
@@ -324,7 +326,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # argparse: --help/--version (0) or a usage error (2)
         code = exc.code
         return code if isinstance(code, int) else (0 if code is None else 2)
-    commands = {"simulate": cmd_simulate, "reproduce": cmd_reproduce, **cli_lcm.COMMANDS}
+    commands = {"simulate": cmd_simulate, "reproduce": cmd_reproduce, **cli_lcm.COMMANDS,
+                **campaign_cli.COMMANDS}
     try:
         return commands[args.command](args)
     except ValueError as exc:

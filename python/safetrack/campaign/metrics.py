@@ -30,21 +30,22 @@ LAG_E1 = 1.0
 LIMIT_RTOL = 1e-9
 
 _STATUS = _core.status
-_INFEASIBLE = int(_STATUS.filter_infeasible)
-_ACTIVE = int(_STATUS.filter_active)
+_INFEASIBLE = np.uint32(int(_STATUS.filter_infeasible))
+_ACTIVE = np.uint32(int(_STATUS.filter_active))
 
 
-def _band_margin(e: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """1 - |q|, q = (2 e - (upper + lower)) / (upper - lower): 1 at the band's centre, 0 on a
-    bound, < 0 outside."""
-    width = upper - lower
-    q = (2.0 * e - (upper + lower)) / np.where(width > 0, width, np.nan)
-    return 1.0 - np.abs(q)
+def _abs_q(e: np.ndarray, centre2: np.ndarray, inv_width: np.ndarray) -> np.ndarray:
+    """|q|, q = (2 e - (upper + lower)) / (upper - lower): 0 at the band's centre, 1 on a bound,
+    > 1 outside (NaN where the row has no bounds). The funnel margin is 1 - |q|."""
+    q = 2.0 * e
+    q -= centre2
+    q *= inv_width
+    return np.abs(q, out=q)
 
 
-def _nanmin(a: np.ndarray) -> float:
-    a = a[np.isfinite(a)]
-    return float(a.min()) if a.size else math.nan
+def _margin(absq: np.ndarray) -> float:
+    m = float(np.fmax.reduce(absq)) if absq.size else math.nan  # NaN rows ignored
+    return 1.0 - m
 
 
 def refused_metrics(n_obstacles: int, reason: str) -> dict[str, Any]:
@@ -90,7 +91,10 @@ def run_metrics(result: Any, obstacles: Sequence[ObstacleSpec], *, t_final: floa
     out = empty_metrics(n_obs)
     t = np.asarray(result.t)
     x, y = np.asarray(result.x), np.asarray(result.y)
-    status = np.asarray(result.status).astype(np.int64)
+    status = np.asarray(result.status)
+    sensed = not (np.array_equal(result.x, result.x_measured)
+                  and np.array_equal(result.phi, result.phi_measured)
+                  and np.array_equal(result.y, result.y_measured))
     u, w = np.asarray(result.u), np.asarray(result.w)
     events: list[tuple[float, int, str, str]] = []  # (time, order, kind, detail)
 
@@ -99,43 +103,70 @@ def run_metrics(result: Any, obstacles: Sequence[ObstacleSpec], *, t_final: floa
         if idx.size:
             events.append((float(t[idx[0]]), FAILURE_KINDS.index(kind), kind, detail))
 
-    # safety on the true pose
-    clear_all = np.full(t.size, np.inf)
-    margin_all = np.full(t.size, np.inf)
+    # safety on the true pose. Without a sensor the recorded distance column is the distance
+    # from the true pose (NaN on zero-command rows, recomputed there); with one it is the
+    # controller's, so it is recomputed from x, y.
     clearance, margin = [], []
+    dist = np.asarray(result.distance) if (n_obs and not sensed) else None
     for k, o in enumerate(obstacles):
-        cx = o.position[0] + o.velocity[0] * t
-        cy = o.position[1] + o.velocity[1] * t
-        d = np.hypot(x - cx, y - cy)
-        c, m = d - o.safe_radius, d - o.radius
-        clearance.append(float(c.min()) if c.size else math.nan)
-        margin.append(float(m.min()) if m.size else math.nan)
-        clear_all = np.minimum(clear_all, c)
-        margin_all = np.minimum(margin_all, m)
-        del k
+        if dist is not None:
+            d = dist[:, k]
+            bad = np.flatnonzero(np.isnan(d))
+            if bad.size:
+                d = d.copy()
+                d[bad] = np.hypot(x[bad] - (o.position[0] + o.velocity[0] * t[bad]),
+                                  y[bad] - (o.position[1] + o.velocity[1] * t[bad]))
+            dmin = float(d.min()) if d.size else math.nan
+            if dmin < o.safe_radius:
+                event("unsafe", d < o.safe_radius)
+            if dmin < o.radius:
+                event("collision", d < o.radius)
+        else:
+            if o.velocity == (0.0, 0.0):
+                dx, dy = x - o.position[0], y - o.position[1]
+            else:
+                dx = x - (o.position[0] + o.velocity[0] * t)
+                dy = y - (o.position[1] + o.velocity[1] * t)
+            d2 = dx * dx
+            d2 += dy * dy
+            dmin = math.sqrt(float(d2.min())) if d2.size else math.nan
+            if dmin < o.safe_radius:
+                event("unsafe", d2 < o.safe_radius ** 2)
+            if dmin < o.radius:
+                event("collision", d2 < o.radius ** 2)
+        clearance.append(dmin - o.safe_radius)
+        margin.append(dmin - o.radius)
     if n_obs:
         out["clearance"], out["margin"] = clearance, margin
         out["clearance_min"], out["margin_min"] = min(clearance), min(margin)
         out["unsafe"] = bool(out["clearance_min"] < 0.0)
         out["collision"] = bool(out["margin_min"] < 0.0)
-        event("collision", margin_all < 0.0)
-        event("unsafe", clear_all < 0.0)
 
     # funnels: true and measured errors against the flexible bounds
-    lo1, up1 = np.asarray(result.e1_lower), np.asarray(result.e1_upper)
-    lo2, up2 = np.asarray(result.e2_lower), np.asarray(result.e2_upper)
-    m1 = _band_margin(np.asarray(result.e1), lo1, up1)
-    m2 = _band_margin(np.asarray(result.e2), lo2, up2)
-    m1m = _band_margin(np.asarray(result.e1_measured), lo1, up1)
-    m2m = _band_margin(np.asarray(result.e2_measured), lo2, up2)
-    # zero-command rows carry no bounds (NaN): skipped
-    out["e1_margin_min"], out["e2_margin_min"] = _nanmin(m1), _nanmin(m2)
-    out["e1_margin_measured_min"], out["e2_margin_measured_min"] = _nanmin(m1m), _nanmin(m2m)
-    exit_true = (m1 <= 0.0) | (m2 <= 0.0)
-    exit_meas = (m1m <= 0.0) | (m2m <= 0.0)
+    exits = []
+    for i, (lo, up) in enumerate(((result.e1_lower, result.e1_upper),
+                                  (result.e2_lower, result.e2_upper))):
+        lo, up = np.asarray(lo), np.asarray(up)
+        centre2 = up + lo
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv_width = 1.0 / (up - lo)
+        e_true = np.asarray(result.e1 if i == 0 else result.e2)
+        e_meas = np.asarray(result.e1_measured if i == 0 else result.e2_measured)
+        q_true = _abs_q(e_true, centre2, inv_width)
+        out[f"e{i + 1}_margin_min"] = _margin(q_true)
+        exits.append(q_true >= 1.0)
+        if sensed:
+            q_meas = _abs_q(e_meas, centre2, inv_width)
+            out[f"e{i + 1}_margin_measured_min"] = _margin(q_meas)
+            exits.append(q_meas >= 1.0)
+        else:
+            out[f"e{i + 1}_margin_measured_min"] = out[f"e{i + 1}_margin_min"]
+    exit_true = exits[0] | exits[2 if sensed else 1]
     out["funnel_exit"] = bool(exit_true.any())
-    out["funnel_exit_measured"] = bool(exit_meas.any())
-    event("funnel_exit", exit_true)
+    out["funnel_exit_measured"] = (
+        bool((exits[1] | exits[3]).any()) if sensed else out["funnel_exit"])
+    if out["funnel_exit"]:
+        event("funnel_exit", exit_true)
 
     # filter
     infeasible = (status & _INFEASIBLE) != 0

@@ -17,12 +17,13 @@ from dataclasses import dataclass, field
 from typing import Any, Callable
 
 from .. import _core
-from ..scenarios import load_scenario
+from ..scenarios import DEFAULT_PRESET, load_scenario
 from .families import Family, RunSpec, sample_run
 from .metrics import refused_metrics, run_metrics
 
-#: The preset a campaign uses unless told otherwise (one place to change it).
-DEFAULT_PRESET = "robust"
+#: DEFAULT_PRESET (from safetrack.scenarios, the one place it is set) is the preset a
+#: campaign uses unless told otherwise.
+__all__ = ["DEFAULT_PRESET", "CampaignError", "RunTask", "execute", "run_tasks"]
 ENGINES: tuple[str, ...] = ("local", "dask")
 #: The scenario file whose presets and wheels each scale uses.
 SCALE_SCENARIO = {"paper": "paper", "experiment": "experiment"}

@@ -1,0 +1,159 @@
+"""Campaign benchmarks (issue 8 targets); prints the figures.
+
+    .venv/bin/python benchmarks/bench_campaign.py [--runs 1000] [--overhead-runs 40]
+        [--dask-tasks 400] [--skip-1000]
+
+1. sensed vs clean simulate(): the paper scenario (robust preset, 300 s at 1 ms) with noise
+   2 mm / 0.2 deg and a 3-step delay against the clean run, median of 5 (target: within 10 %);
+2. engine overhead: N runs of `static` timed as bare simulate() calls in one process, against
+   the same runs through the campaign (sampling, metrics, pool, parquet) with 1 and 2 local
+   workers: overhead = wall(2 workers) / (sum of bare / 2) - 1 (target <= 5 %), speed-up
+   wall(1) / wall(2) (target >= 1.8);
+3. dask: per-task overhead of a LocalCluster (2 workers) on empty tasks, and the same N runs
+   through --engine dask; what that overhead means for 100 workers;
+4. 1000 runs of `static` with 2 local workers (target <= 180 s).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import safetrack as st
+from safetrack import _core
+from safetrack.campaign import CampaignConfig, load_families, run_campaign, sample_run
+from safetrack.campaign.runner import preset_params
+
+
+def _median_time(fn, n: int = 5) -> float:  # type: ignore[no-untyped-def]
+    ts = []
+    for _ in range(n):
+        t = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t)
+    return statistics.median(ts)
+
+
+def bench_sensing() -> None:
+    sc = st.scenarios.get_scenario("paper", preset="robust")
+    args = (sc.params, sc.reference, sc.obstacles, sc.initial_pose)
+    sp = _core.SensorParams(position_std=0.002, heading_std=0.0035, delay_steps=3, seed=1)
+
+    def clean() -> None:
+        _core.simulate(*args, t_final=300.0, dt=1e-3, stop_on=0)
+
+    def sensed() -> None:
+        _core.simulate(*args, t_final=300.0, dt=1e-3, stop_on=0, sensing=sp)
+
+    # interleaved medians, to share the machine's load between the two
+    tc, ts = [], []
+    for _ in range(5):
+        tc.append(_median_time(clean, 1))
+        ts.append(_median_time(sensed, 1))
+    c, s = statistics.median(tc), statistics.median(ts)
+    print(f"[sensing] simulate() paper/robust 300 s at 1 ms (300,000 steps, stop_on=0): clean "
+          f"{c:.3f} s, sensed (2 mm / 0.2 deg, delay 3 steps) {s:.3f} s: {100 * (s / c - 1):+.1f} "
+          "% (target <= +10 %)")
+
+
+def bare_times(n: int) -> list[float]:
+    fam = load_families("static")[0]
+    times = []
+    for i in range(n):
+        spec = sample_run(fam, 1, i)
+        params = preset_params(spec.scale, "robust")
+        obs = [o.to_core() for o in spec.obstacles]
+        t = time.perf_counter()
+        try:
+            _core.simulate(params, spec.reference(), obs, list(spec.initial_pose),
+                           t_final=spec.duration, dt=spec.dt, sensing=spec.sensor())
+        except ValueError:
+            pass
+        times.append(time.perf_counter() - t)
+    return times
+
+
+def campaign_wall(n: int, workers: int, engine: str = "local") -> float:
+    with tempfile.TemporaryDirectory() as d:
+        cfg = CampaignConfig(families=["static"], runs=n, seed=1, out=Path(d), engine=engine,
+                             workers=workers, progress=False, figures=False)
+        t = time.perf_counter()
+        run_campaign(cfg)
+        return time.perf_counter() - t
+
+
+def bench_engines(n: int) -> None:
+    bare = bare_times(n)
+    total = sum(bare)
+    w1 = campaign_wall(n, 1)
+    w2 = campaign_wall(n, 2)
+    print(f"[engine] {n} runs of static: bare simulate() {total:.2f} s in one process "
+          f"({1000 * total / n:.0f} ms per run)")
+    print(f"[engine] local, 1 worker: {w1:.2f} s: overhead {100 * (w1 / total - 1):+.1f} % "
+          "(sampling, metrics, parquet; in process)")
+    print(f"[engine] local, 2 workers: {w2:.2f} s: overhead {100 * (w2 / (total / 2) - 1):+.1f} "
+          f"% over sum(bare) / 2 (target <= 5 %); speed-up 1 -> 2 workers {w1 / w2:.2f}x "
+          "(target >= 1.8x)")
+    return None
+
+
+def bench_dask(n: int, tasks: int) -> None:
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:
+        print("[dask] not installed (pip install safetrack[cluster]); skipped")
+        return
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        client.gather(client.map(abs, range(20), pure=False))  # warm up
+        t = time.perf_counter()
+        client.gather(client.map(abs, range(tasks), pure=False))
+        per = (time.perf_counter() - t) / tasks
+    print(f"[dask] LocalCluster (2 worker processes): {1000 * per:.2f} ms per empty task "
+          f"({tasks} tasks, scheduler round trip included)")
+    w = campaign_wall(n, 2, "dask")
+    l2 = campaign_wall(n, 2, "local")
+    print(f"[dask] {n} runs of static, 2 workers: dask {w:.2f} s vs local {l2:.2f} s "
+          f"(cluster start included: {w - l2:+.2f} s)")
+    mean_run = 0.25
+    rate = 100 / mean_run
+    print(f"[dask] 100 workers at ~{1000 * mean_run:.0f} ms per run need {rate:.0f} tasks/s "
+          f"from the scheduler; at {1000 * per:.2f} ms per task it serves ~{1 / per:.0f}/s: "
+          f"{'enough' if 1 / per >= rate else 'the scheduler limits'}; per-run overhead "
+          f"{100 * per / mean_run:.1f} % of a run")
+
+
+def bench_1000(n: int) -> None:
+    w = campaign_wall(n, 2)
+    print(f"[1000] {n} runs of static (150-300 s at 1 ms each) with 2 local workers: {w:.1f} s "
+          f"({w / 60:.2f} min; target <= 3 min for 1000)")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--runs", type=int, default=1000)
+    ap.add_argument("--overhead-runs", type=int, default=40)
+    ap.add_argument("--dask-tasks", type=int, default=400)
+    ap.add_argument("--skip-1000", action="store_true")
+    args = ap.parse_args()
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
+          f"load average {os.getloadavg()[0]:.1f} at start; Python {platform.python_version()}, "
+          f"numpy {np.__version__}")
+    bench_sensing()
+    bench_engines(args.overhead_runs)
+    bench_dask(args.overhead_runs, args.dask_tasks)
+    if not args.skip_1000:
+        bench_1000(args.runs)
+    print(f"load average {os.getloadavg()[0]:.1f} at the end")
+
+
+if __name__ == "__main__":
+    main()

@@ -2017,6 +2017,95 @@ class DifferentialWheels:
     @track_width.setter
     def track_width(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
 
+class SensorParams:
+    """
+    Seeded pose sensor of simulate() (sensing.hpp): per control step the true pose plus N(0, position_std^2) on x and y and N(0, heading_std^2) on phi, delivered delay_steps steps late; a delivered frame is lost with probability drop_probability and the controller keeps the last pose it received. Deterministic per seed (xoshiro256**).
+    """
+
+    __hash__: typing.ClassVar[None] = None
+    def __copy__(self) -> SensorParams: ...
+    def __deepcopy__(self, memo: dict) -> SensorParams: ...
+    def __eq__(self, other: typing.Any) -> bool:
+        """
+        Field-wise equality (NotImplemented for other types).
+        """
+    def __getstate__(self) -> tuple[typing.Any, typing.Any, typing.Any, typing.Any, typing.Any]: ...
+    def __init__(
+        self,
+        *,
+        position_std: typing.SupportsFloat | typing.SupportsIndex = 0.0,
+        heading_std: typing.SupportsFloat | typing.SupportsIndex = 0.0,
+        delay_steps: typing.SupportsInt | typing.SupportsIndex = 0,
+        drop_probability: typing.SupportsFloat | typing.SupportsIndex = 0.0,
+        seed: typing.SupportsInt | typing.SupportsIndex = 0,
+    ) -> None:
+        """
+        Create and validate (ValueError naming the field, its value and the allowed range).
+        """
+    def __repr__(self) -> str:
+        """
+        Readable representation listing every field.
+        """
+    def __setstate__(self, arg0: tuple) -> None: ...
+    def validate(self) -> None:
+        """
+        ValueError naming the field, its value and the allowed range.
+        """
+    @property
+    def delay_steps(self) -> int:
+        """
+        delay [control steps], >= 0
+        """
+    @delay_steps.setter
+    def delay_steps(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    @property
+    def drop_probability(self) -> float:
+        """
+        probability that a delivered frame is lost, [0, 1)
+        """
+    @drop_probability.setter
+    def drop_probability(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def heading_std(self) -> float:
+        """
+        std of measured phi [rad], >= 0
+        """
+    @heading_std.setter
+    def heading_std(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def position_std(self) -> float:
+        """
+        std of measured x and y [m], >= 0
+        """
+    @position_std.setter
+    def position_std(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def seed(self) -> int:
+        """
+        RNG seed (uint64)
+        """
+    @seed.setter
+    def seed(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+
+class SensorModel:
+    """
+    The sensor's state over one run (what simulate() uses): measure(true_pose) once per control step, the first call being step 0.
+    """
+    def __init__(self, params: SensorParams) -> None: ...
+    def measure(self, true_pose: numpy.typing.ArrayLike) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        The pose the controller sees at this step, ndarray (3,).
+        """
+    def restart(self) -> None:
+        """
+        Back to step 0 (the same measurements again).
+        """
+    @property
+    def params(self) -> SensorParams:
+        """
+        the SensorParams
+        """
+
 class SimulationResult:
     """
     Recorded signals of simulate(): row k is the state at t[k] and the command held on [t[k], t[k] + dt). Arrays are read-only views of the C++ buffers (no copy); per-obstacle arrays have shape (rows, n_obstacles) and are NaN on zero-command rows.
@@ -2031,6 +2120,31 @@ class SimulationResult:
     def as_dict(self) -> dict[str, numpy.ndarray]:
         """
         Every recorded signal as a dict name -> ndarray (read-only views).
+        """
+    @property
+    def e1_measured(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        e1 the controller saw [m], ndarray float64 (rows,)
+        """
+    @property
+    def e2_measured(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        e2 the controller saw [rad], ndarray float64 (rows,)
+        """
+    @property
+    def phi_measured(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        heading the controller saw [rad], ndarray float64 (rows,)
+        """
+    @property
+    def x_measured(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        x the controller saw [m] (sensing), ndarray float64 (rows,)
+        """
+    @property
+    def y_measured(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        y the controller saw [m] (sensing), ndarray float64 (rows,)
         """
     @property
     def active(self) -> numpy.typing.NDArray[numpy.bool]:
@@ -2404,9 +2518,10 @@ def simulate(
     substeps: typing.SupportsInt | typing.SupportsIndex = 1,
     record_every: typing.SupportsInt | typing.SupportsIndex = 1,
     stop_on: typing.SupportsInt | typing.SupportsIndex | None = None,
+    sensing: SensorParams | None = None,
 ) -> SimulationResult:
     """
-    Closed-loop simulation: the Controller as a zero-order hold at dt [s], the unicycle (1) integrated over each hold (Integrator.rk4 or .exact, `substeps` steps), constant-velocity obstacles (position is the centre at t = 0), every signal recorded every `record_every` steps. Stops at the first step whose status has a bit of stop_on (None: zero_command | bound_violation | e2_singular | e1_floor; 0: never). ValueError for invalid parameters, options, obstacles or an initial state outside the funnels. The GIL is released during the run.
+    Closed-loop simulation: the Controller as a zero-order hold at dt [s], the unicycle (1) integrated over each hold (Integrator.rk4 or .exact, `substeps` steps), constant-velocity obstacles (position is the centre at t = 0), every signal recorded every `record_every` steps. Stops at the first step whose status has a bit of stop_on (None: zero_command | bound_violation | e2_singular | e1_floor; 0: never). `sensing` (a SensorParams) makes the controller see measured poses; x, y, phi, e1, e2 stay the true ones and x_measured ... e2_measured record what it saw. ValueError for invalid parameters, options, obstacles or an initial state outside the funnels. The GIL is released during the run.
     """
 
 def tracking_errors(pose: numpy.typing.ArrayLike, p_d: numpy.typing.ArrayLike) -> TrackingErrors:

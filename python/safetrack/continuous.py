@@ -98,6 +98,8 @@ _SCALAR_COLUMNS: tuple[str, ...] = (
     "w_opt", "u", "w",
 )  # fmt: skip
 _OBSTACLE_COLUMNS: tuple[str, ...] = ("h", "distance", "cbf_a", "cbf_b")
+_MEASURED_COLUMNS: tuple[str, ...] = (
+    "x_measured", "y_measured", "phi_measured", "e1_measured", "e2_measured")
 
 
 @dataclass
@@ -169,9 +171,16 @@ class ContinuousResult:
     def __len__(self) -> int:
         return self.rows
 
+    # No sensor model in continuous time: the controller sees the true pose.
+    x_measured = property(lambda self: self.x, doc="= x (no sensor in continuous time)")
+    y_measured = property(lambda self: self.y, doc="= y")
+    phi_measured = property(lambda self: self.phi, doc="= phi")
+    e1_measured = property(lambda self: self.e1, doc="= e1")
+    e2_measured = property(lambda self: self.e2, doc="= e2")
+
     def as_dict(self) -> dict[str, np.ndarray]:
         """Every recorded signal as a dict name -> ndarray (as SimulationResult.as_dict)."""
-        d = {n: getattr(self, n) for n in _SCALAR_COLUMNS}
+        d = {n: getattr(self, n) for n in _SCALAR_COLUMNS + _MEASURED_COLUMNS}
         d["status"] = self.status
         for n in _OBSTACLE_COLUMNS:
             d[n] = getattr(self, n)

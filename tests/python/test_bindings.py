@@ -850,7 +850,7 @@ SCALARS = [
     "t", "x", "y", "phi", "e1", "e2", "phi_d", "e1_upper", "e1_lower", "e2_upper", "e2_lower",
     "e1_upper_inflexible", "e1_lower_inflexible", "e2_upper_inflexible", "e2_lower_inflexible",
     "eta_1r", "eta_1l", "eta_2r", "eta_2l", "zeta_1", "zeta_2", "tau", "u_star", "w_star",
-    "w_opt", "u", "w",
+    "w_opt", "u", "w", "x_measured", "y_measured", "phi_measured", "e1_measured", "e2_measured",
 ]  # fmt: skip
 PER_OBSTACLE = ["h", "distance", "cbf_a", "cbf_b"]
 

@@ -204,7 +204,7 @@ test_consumer() {
 
 test_python() {
   log "Linting Python (ruff)"
-  "$VENV/bin/ruff" check python tests/python
+  "$VENV/bin/ruff" check python tests/python scripts
   log "Running Python tests (pytest)"
   local rc=0
   "$PY" -m pytest -q tests/python || rc=$?

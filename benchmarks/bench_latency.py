@@ -46,7 +46,7 @@ from typing import Any
 import lcm
 import numpy as np
 import safetrack as st
-from safetrack.hil import bridge_path, free_udpm_port, udpm_url
+from safetrack.lab.hil import bridge_path, free_udpm_port, udpm_url
 from safetrack.lcmtypes import controller_status_t, mocap_frame_t, mocap_pose_t
 from safetrack.scenarios import get_scenario
 

@@ -371,34 +371,9 @@ def _record(
     return out
 
 
-def simulate_continuous(
-    params: _core.ControllerParams,
-    reference: Any,
-    obstacles: Sequence[_core.Obstacle] | None,
-    initial_pose: Any,
-    *,
-    t0: float = 0.0,
-    t_final: float = 300.0,
-    rtol: float = 1e-8,
-    atol: float = 1e-10,
-    method: str | type = "Radau",
-    max_step: float = math.inf,
-    sample_dt: float = 0.01,
-    progress: Callable[[float], Any] | None = None,
-) -> ContinuousResult:
-    """Solve the closed loop as an ODE from ``t0`` to ``t_final`` (see the module docstring).
-
-    ``reference``: a Trajectory or any type it holds (Sinusoid, Line, ...). ``obstacles``:
-    Obstacle objects whose ``position`` is the centre at t = 0 (constant velocity).
-    ``initial_pose``: [x, y, phi]. ``rtol``, ``atol``, ``max_step``: passed to the solver
-    (``atol`` applies to xe, ye [m], phi [rad] and eta alike). ``method``: a
-    ``scipy.integrate.OdeSolver`` name or class. ``sample_dt`` [s]: spacing of the recorded
-    rows. ``progress(t)`` is called after every accepted step.
-
-    Raises ValueError for invalid options, parameters, obstacles or an initial state outside
-    the funnels (as :func:`safetrack.simulate`).
-    """
-    wall0 = time.perf_counter()
+def _check_times(t0: float, t_final: float, sample_dt: float,
+                 max_step: float) -> tuple[float, float]:
+    """(t0, t_final) as floats; ValueError naming the option that is out of range."""
     t0 = float(t0)
     t_final = float(t_final)
     if not (math.isfinite(t0) and math.isfinite(t_final) and t_final > t0):
@@ -407,17 +382,18 @@ def simulate_continuous(
         raise ValueError(f"sample_dt = {sample_dt} is out of range; allowed: (0, inf)")
     if not (max_step > 0.0):
         raise ValueError(f"max_step = {max_step} is out of range; allowed: (0, inf]")
-    solver_cls = _solver_class(method)
-    pose = np.asarray(initial_pose, dtype=float).reshape(3)
-    obstacles = list(obstacles) if obstacles is not None else []
-    for k, o in enumerate(obstacles):
-        if not isinstance(o, _core.Obstacle):
-            raise TypeError(f"obstacles[{k}] is {type(o).__name__}, expected Obstacle")
-    loop = _ClosedLoop(params, reference, obstacles, t0, pose)
+    return t0, t_final
 
-    solver = solver_cls(
-        loop.rhs, t0, loop.y0, t_final, rtol=rtol, atol=atol, max_step=max_step
-    )
+
+def _integrate(
+    loop: _ClosedLoop, solver: Any, t0: float, t_final: float,
+    progress: Callable[[float], Any] | None,
+) -> tuple[list[float], list[Any], str | None, str | None, float, int]:
+    """Step the solver until t_final or the first terminal event (located on the dense output).
+
+    Returns the accepted times and their interpolants, the failure kind and detail (None when
+    the run completed), the end time and the number of accepted steps.
+    """
     ts: list[float] = [t0]
     interpolants: list[Any] = []
     g_old = loop.events(t0, loop.y0)
@@ -465,6 +441,52 @@ def simulate_continuous(
             break
     if progress is not None:
         progress(t_end)
+
+    return ts, interpolants, kind, detail, t_end, steps
+
+
+def simulate_continuous(
+    params: _core.ControllerParams,
+    reference: Any,
+    obstacles: Sequence[_core.Obstacle] | None,
+    initial_pose: Any,
+    *,
+    t0: float = 0.0,
+    t_final: float = 300.0,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    method: str | type = "Radau",
+    max_step: float = math.inf,
+    sample_dt: float = 0.01,
+    progress: Callable[[float], Any] | None = None,
+) -> ContinuousResult:
+    """Solve the closed loop as an ODE from ``t0`` to ``t_final`` (see the module docstring).
+
+    ``reference``: a Trajectory or any type it holds (Sinusoid, Line, ...). ``obstacles``:
+    Obstacle objects whose ``position`` is the centre at t = 0 (constant velocity).
+    ``initial_pose``: [x, y, phi]. ``rtol``, ``atol``, ``max_step``: passed to the solver
+    (``atol`` applies to xe, ye [m], phi [rad] and eta alike). ``method``: a
+    ``scipy.integrate.OdeSolver`` name or class. ``sample_dt`` [s]: spacing of the recorded
+    rows. ``progress(t)`` is called after every accepted step.
+
+    Raises ValueError for invalid options, parameters, obstacles or an initial state outside
+    the funnels (as :func:`safetrack.simulate`).
+    """
+    wall0 = time.perf_counter()
+    t0, t_final = _check_times(t0, t_final, sample_dt, max_step)
+    solver_cls = _solver_class(method)
+    pose = np.asarray(initial_pose, dtype=float).reshape(3)
+    obstacles = list(obstacles) if obstacles is not None else []
+    for k, o in enumerate(obstacles):
+        if not isinstance(o, _core.Obstacle):
+            raise TypeError(f"obstacles[{k}] is {type(o).__name__}, expected Obstacle")
+    loop = _ClosedLoop(params, reference, obstacles, t0, pose)
+
+    solver = solver_cls(
+        loop.rhs, t0, loop.y0, t_final, rtol=rtol, atol=atol, max_step=max_step
+    )
+    ts, interpolants, kind, detail, t_end, steps = _integrate(loop, solver, t0, t_final,
+                                                             progress)
 
     grid = _sample_grid(t0, t_end, sample_dt)
     if interpolants:

@@ -17,9 +17,9 @@ import lcm
 import numpy as np
 import pytest
 import safetrack as st
-from safetrack.arena import integrate_twist
-from safetrack.hil import free_udpm_port, udpm_url
-from safetrack.lcmlog import yaw_from_quaternion
+from safetrack.lab.arena import integrate_twist
+from safetrack.lab.hil import free_udpm_port, udpm_url
+from safetrack.lab.lcmlog import yaw_from_quaternion
 from safetrack.lcmtypes import mocap_frame_t, wheel_command_t
 from safetrack.scenarios import load_scenario
 
@@ -45,7 +45,7 @@ class Lab:
         self.lc.subscribe("ARENA_TRUTH", lambda _c, d: self.truth.append(mocap_frame_t.decode(d)))
         self.stats_path = tmp_path / "arena.json"
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "safetrack.cli_lcm", "arena", "--scenario", "experiment",
+            [sys.executable, "-m", "safetrack.cli.lab", "arena", "--scenario", "experiment",
              "--lcm-url", self.url, "--stats", str(self.stats_path), "--quiet", *args],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
 

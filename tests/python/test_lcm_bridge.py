@@ -22,8 +22,8 @@ from typing import Any, Callable
 import lcm
 import numpy as np
 import pytest
-from safetrack import lcmlog
-from safetrack.hil import bridge_path, free_udpm_port, udpm_url
+from safetrack.lab import lcmlog
+from safetrack.lab.hil import bridge_path, free_udpm_port, udpm_url
 from safetrack.lcmtypes import (
     controller_status_t,
     mocap_frame_t,

@@ -1,5 +1,5 @@
 """The experiment scenario closed over LCM: safetrack-bridge + the arena + lcm-logger as real
-processes (``safetrack.hil.run_hil``), each run on its own loopback udpm port.
+processes (``safetrack.lab.hil.run_hil``), each run on its own loopback udpm port.
 
 - ``realtime``: the whole scenario (45 s, 120 Hz motion capture) as ``safetrack hil`` runs it:
   commands act when the arena receives them. No collision, both errors inside their flexible
@@ -32,8 +32,9 @@ import lcm
 import numpy as np
 import pytest
 import safetrack as st
-from safetrack import lcmlog
-from safetrack.hil import HilOptions, free_udpm_port, run_hil, udpm_url
+from safetrack.lab import lcmlog
+from safetrack.lab.hil import HilOptions, free_udpm_port, run_hil, udpm_url
+from safetrack.plotting.log import FIGURES
 from safetrack.scenarios import get_scenario, load_scenario
 
 PRESET = "robust"  # what hil runs for the experiment scenario (see hil.default_preset)
@@ -100,7 +101,7 @@ def test_summary_schema(realtime: dict[str, Any]) -> None:
     assert on_disk["completed"] == realtime["completed"]
     assert on_disk["exit_codes"] == {"arena": 0, "bridge": 0, "logger": 0}
     assert Path(realtime["log"]).is_file()
-    assert sorted(Path(f).name for f in realtime["figures"]) == sorted(lcmlog.FIGURES)
+    assert sorted(Path(f).name for f in realtime["figures"]) == sorted(FIGURES)
 
 
 def test_closed_loop_completes_safely(realtime: dict[str, Any], scenario: Any) -> None:
@@ -152,10 +153,10 @@ def test_lockstep_equals_simulate(lockstep: dict[str, Any], scenario: Any) -> No
 
 
 def plot_log(log: Path, out: Path, *args: str) -> dict[str, Any]:
-    r = subprocess.run([sys.executable, "-m", "safetrack.cli_lcm", "plot-log", str(log),
+    r = subprocess.run([sys.executable, "-m", "safetrack.cli.lab", "plot-log", str(log),
                         "--out", str(out), *args], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
-    for name in lcmlog.FIGURES:
+    for name in FIGURES:
         assert (out / name).stat().st_size > 1000, name
     return dict(json.loads((out / "log_summary.json").read_text()))
 
@@ -230,7 +231,7 @@ def test_ctrl_c_stops_everything_cleanly(tmp_path: Path) -> None:
     """SIGINT to ``safetrack hil``: the arena and the bridge (final zero command) stop with
     status 0, then the logger; the summary of what was recorded is written."""
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "safetrack.cli_lcm", "hil", "--duration",
+    proc = subprocess.Popen([sys.executable, "-m", "safetrack.cli.lab", "hil", "--duration",
                              "30", "--out", str(out), "--quiet", "--no-plots", "--watchdog",
                              "0.25", "--lcm-url", udpm_url(free_udpm_port())])
     arena = out / "arena.log"

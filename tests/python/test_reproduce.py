@@ -18,7 +18,7 @@ import pytest
 from safetrack import status
 from safetrack.cli import main
 from safetrack.metrics import METRIC_KEYS
-from safetrack.reproduce import (
+from safetrack.paper.reproduce import (
     CSV_COLUMNS,
     METHODS,
     ProgressBar,
@@ -112,7 +112,7 @@ def test_paper_preset_continuous_stops_soon_after_the_cbf_acts(paper_continuous:
 
 
 def test_paper_preset_continuous_without_cbf_reaches_e1_zero(scenario: Scenario) -> None:
-    m = execute(scenario, "paper", "no_cbf", "continuous").metrics
+    m = execute(scenario, "paper", "no_filter", "continuous").metrics
     assert m["failure"]["kind"] == "e1_zero"
     assert 80.0 <= m["failure"]["time"] <= 86.0
     assert m["min_clearance"][0] < 0.0  # w = w* drives through obstacle 1's safe disc
@@ -333,7 +333,7 @@ def test_cli_metrics_json_schema(cli_run: tuple[int, Path, str, str]) -> None:
         assert r["dt"] == (1e-3 if r["time_model"] == "zoh" else None)
         for key in PARAM_KEYS:
             assert key in r["params"], key
-        assert r["params"]["method"] == {"no_cbf": "no_filter"}.get(r["method"], r["method"])
+        assert r["params"]["method"] == r["method"]
         assert isinstance(r["completed"], bool) and isinstance(r["nonfinite"], bool)
         if r["completed"]:
             assert r["failure"] is None
@@ -348,8 +348,8 @@ def test_cli_metrics_json_schema(cli_run: tuple[int, Path, str, str]) -> None:
     # method stops at its e2 bound, the proposed one meets every objective.
     for tm in ("zoh", "continuous"):
         assert objectives(robust[("proposed", tm)])["all"]
-        assert all(c < 0.0 for c in robust[("no_cbf", tm)]["min_clearance"])
-        assert robust[("no_cbf", tm)]["completed"] is True
+        assert all(c < 0.0 for c in robust[("no_filter", tm)]["min_clearance"])
+        assert robust[("no_filter", tm)]["completed"] is True
         inflex = robust[("inflexible", tm)]
         assert inflex["completed"] is False
         assert "bound_violation" in inflex["failure"]["kind"]

@@ -3,7 +3,7 @@
 For each preset of a scenario (``paper``: the paper's values; ``robust``: the shipped
 configuration) and each time model (``zoh``: the controller sampled at dt and held, the plant
 integrated by RK4; ``continuous``: the closed loop as an ODE solved by a stiff solver), the three
-compared methods are run: ``proposed``, ``no_cbf`` (``Method.no_filter``: w = w*) and
+compared methods are run: ``proposed``, ``no_filter`` (``Method.no_filter``: w = w*) and
 ``inflexible`` (eta = 0). The results are written as ``metrics.json``, one CSV per run, the
 paper's Figs. 1-5 per preset, ``sensitivity.json`` (one-at-a-time variations of the robust preset,
 the ablations that revert each of its changes, and a dt scan of the paper preset) and
@@ -26,16 +26,12 @@ from typing import Any, Callable, TextIO
 
 import numpy as np
 
-from . import _core
-from .metrics import json_float, run_metrics
-from .scenarios import Scenario, closest_approaches, load_scenario
+from .. import _core
+from ..metrics import json_float, run_metrics
+from ..scenarios import Scenario, closest_approaches, load_scenario
 
-#: The compared methods, by their names in metrics.json.
-METHODS: tuple[str, ...] = ("proposed", "no_cbf", "inflexible")
-#: ``Method`` name of each compared method.
-CORE_METHOD: dict[str, str] = {
-    "proposed": "proposed", "no_cbf": "no_filter", "inflexible": "inflexible",
-}
+#: The compared methods: ``Method`` names, also their names in metrics.json and file names.
+METHODS: tuple[str, ...] = ("proposed", "no_filter", "inflexible")
 #: The time models.
 TIME_MODELS: tuple[str, ...] = ("zoh", "continuous")
 
@@ -170,7 +166,7 @@ class Run:
         return f"{self.preset}-{self.method}-{self.time_model}"
 
     def to_json(self) -> dict[str, Any]:
-        from .cli import params_to_json
+        from ..jsonio import params_to_json
 
         doc: dict[str, Any] = {
             "preset": self.preset,
@@ -190,14 +186,14 @@ class Run:
 
 def preset_params(scenario: Scenario, preset: str, method: str) -> Any:
     """The scenario's ControllerParams of ``preset`` for ``method`` (a name of METHODS)."""
-    if method not in CORE_METHOD:
+    if method not in METHODS:
         raise ValueError(f"method = {method!r} is unknown; allowed: {', '.join(METHODS)}")
     if preset not in scenario.presets:
         raise ValueError(
             f"preset = {preset!r} is unknown for scenario {scenario.name!r}; allowed: "
             f"{', '.join(scenario.presets)}"
         )
-    return scenario.preset(preset, CORE_METHOD[method])
+    return scenario.preset(preset, method)
 
 
 def simulate_zoh(scenario: Scenario, params: Any, dt: float, record_every: int = 1) -> Any:
@@ -212,7 +208,7 @@ def simulate_ode(
     scenario: Scenario, params: Any, progress: Callable[[float], None] | None = None
 ) -> Any:
     """The continuous closed loop (stiff ODE solver), see :mod:`safetrack.continuous`."""
-    from .continuous import simulate_continuous
+    from ..continuous import simulate_continuous
 
     span = scenario.t_final - scenario.t0
 
@@ -491,7 +487,7 @@ def write_csv(result: Any, path: Path, every_s: float = CSV_EVERY_S) -> int:
 
 def _params_leaves(params: Any) -> dict[str, Any]:
     """Flat {path: value} of a ControllerParams (perf_i.* and tau_scale[k] as leaves)."""
-    from .cli import params_to_json
+    from ..jsonio import params_to_json
 
     flat: dict[str, Any] = {}
     for k, v in params_to_json(params).items():
@@ -766,6 +762,31 @@ def paper_finding(runs: Sequence[Run], scenario: Scenario) -> dict[str, Any]:
     return out
 
 
+def _robust_run_facts(run: Run, alpha: float, min_safe: float) -> dict[str, Any]:
+    """One run's measured numbers for the robust facts, with the CBF activation estimate."""
+    m = run.metrics
+    u_act = None
+    res = run.result
+    status = np.asarray(res.status, dtype=np.uint32)
+    active = np.flatnonzero(status & np.uint32(_core.status.filter_active))
+    if active.size:
+        u_act = json_float(abs(float(np.asarray(res.u, dtype=float)[active[0]])))
+    est = None
+    if u_act is not None:
+        a = u_act / alpha
+        est = a + math.sqrt(a * a + min_safe ** 2)
+    return {
+        "final_e1": m["final_e1"], "peak_e1": m["peak_e1"], "max_abs_e2": m["max_abs_e2"],
+        "worst_margin_e2": m["worst_margin_e2"], "worst_margin_e1": m["worst_margin_e1"],
+        "first_filter_active_distance": m["first_filter_active_distance"],
+        "u_at_first_filter_active": u_act, "activation_estimate": est,
+        "zeta1_pin_error": m["zeta1_pin_error"], "recovery_delay": m["recovery_delay"],
+        "last_saturated_time": m["last_saturated_time"],
+        "max_abs_u_after_5s": m["max_abs_u_after_5s"],
+        "max_abs_w_after_5s": m["max_abs_w_after_5s"],
+    }
+
+
 def robust_facts(
     runs: Sequence[Run],
     scenario: Scenario,
@@ -825,27 +846,7 @@ def robust_facts(
         "runs": {},
     }
     for run in runs:
-        m = run.metrics
-        u_act = None
-        res = run.result
-        status = np.asarray(res.status, dtype=np.uint32)
-        active = np.flatnonzero(status & np.uint32(_core.status.filter_active))
-        if active.size:
-            u_act = json_float(abs(float(np.asarray(res.u, dtype=float)[active[0]])))
-        est = None
-        if u_act is not None:
-            a = u_act / alpha
-            est = a + math.sqrt(a * a + min(safe) ** 2)
-        facts["runs"][f"{run.method}-{run.time_model}"] = {
-            "final_e1": m["final_e1"], "peak_e1": m["peak_e1"], "max_abs_e2": m["max_abs_e2"],
-            "worst_margin_e2": m["worst_margin_e2"], "worst_margin_e1": m["worst_margin_e1"],
-            "first_filter_active_distance": m["first_filter_active_distance"],
-            "u_at_first_filter_active": u_act, "activation_estimate": est,
-            "zeta1_pin_error": m["zeta1_pin_error"], "recovery_delay": m["recovery_delay"],
-            "last_saturated_time": m["last_saturated_time"],
-            "max_abs_u_after_5s": m["max_abs_u_after_5s"],
-            "max_abs_w_after_5s": m["max_abs_w_after_5s"],
-        }
+        facts["runs"][f"{run.method}-{run.time_model}"] = _robust_run_facts(run, alpha, min(safe))
     return facts
 
 
@@ -889,9 +890,24 @@ def _info(cfg: ReproduceConfig, text: str) -> None:
     stream.flush()
 
 
-def reproduce(cfg: ReproduceConfig) -> Reproduction:
-    """Run every (preset, time model, method) and write the files into cfg.out."""
-    start = time.perf_counter()
+@dataclass
+class _Plan:
+    """What one reproduction runs: the scenario with the options applied, and the selection."""
+
+    scenario: Scenario
+    out: Path
+    presets: list[str]
+    time_models: list[str]
+    base_preset: str
+    robust_preset: str | None
+    sensitivity: bool
+    closest: list[tuple[float, float]]
+    base_params: Any
+    robust_params: Any
+
+
+def _plan(cfg: ReproduceConfig) -> _Plan:
+    """Load the scenario, apply the options and check every name (ValueError)."""
     scenario = load_scenario(cfg.scenario)
     if cfg.dt is not None:
         scenario.dt = float(cfg.dt)
@@ -918,108 +934,114 @@ def reproduce(cfg: ReproduceConfig) -> Reproduction:
         do_sens = robust_preset is not None and robust_preset in presets
     if do_sens and robust_preset is None:
         raise ValueError(f"scenario {scenario.name!r} has no 'robust' preset for --sensitivity")
-
     out = cfg.out if cfg.out is not None else Path("out") / scenario.name
     out.mkdir(parents=True, exist_ok=True)
-    closest = closest_approaches(scenario)
+    base_params = preset_params(scenario, base_preset, "proposed")
+    robust_params = (preset_params(scenario, robust_preset, "proposed")
+                     if robust_preset is not None else None)
+    return _Plan(scenario, out, presets, time_models, base_preset, robust_preset, bool(do_sens),
+                 closest_approaches(scenario), base_params, robust_params)
 
+
+def _print_closest(cfg: ReproduceConfig, plan: _Plan) -> None:
+    scenario = plan.scenario
     _info(cfg, f"scenario {scenario.name!r}: {scenario.description}")
     _info(cfg, f"closest approach of the reference to each obstacle centre over "
                f"[{scenario.t0:g}, {scenario.t_final:g}] s:")
-    for k, ((d, tc), safe) in enumerate(zip(closest, scenario.safe_radii())):
+    for k, ((d, tc), safe) in enumerate(zip(plan.closest, scenario.safe_radii())):
         inside = "inside" if d < safe else "outside"
         _info(cfg, f"  obstacle {k + 1}: {d:.3f} m at t = {tc:.2f} s ({inside} the safe radius "
                    f"{safe:g} m)")
 
-    n_items = len(presets) * len(time_models) * len(METHODS)
-    robust_params = None
-    base_params = preset_params(scenario, base_preset, "proposed")
-    if robust_preset is not None:
-        robust_params = preset_params(scenario, robust_preset, "proposed")
-    if do_sens and robust_params is not None:
-        n_items += len(sensitivity_cases(scenario, robust_params, scenario.dt))
-        n_items += len(ablation_cases(base_params, robust_params))
-    if base_preset in presets and "zoh" in time_models:
+
+def _item_count(plan: _Plan) -> int:
+    """Runs the progress bar counts: the comparison, sensitivity, ablations, the dt scan."""
+    n_items = len(plan.presets) * len(plan.time_models) * len(METHODS)
+    if plan.sensitivity and plan.robust_params is not None:
+        n_items += len(sensitivity_cases(plan.scenario, plan.robust_params, plan.scenario.dt))
+        n_items += len(ablation_cases(plan.base_params, plan.robust_params))
+    if plan.base_preset in plan.presets and "zoh" in plan.time_models:
         n_items += len(PAPER_DT_SCAN)
-    bar = ProgressBar(n_items, enabled=cfg.progress)
+    return n_items
 
-    rep = Reproduction(out=out, scenario=scenario)
-    findings: dict[str, Any] = {}
-    facts: dict[str, Any] = {}
-    try:
-        for preset in presets:
-            for tm in time_models:
-                group: dict[str, Run] = {}
-                for method in METHODS:
-                    label = f"{preset} / {method} / {tm}"
-                    bar.start(label)
-                    run = execute(scenario, preset, method, tm, scenario.dt,
-                                  progress=bar.update, closest=closest)
-                    bar.finish_item()
-                    group[method] = run
-                    rep.runs.append(run.to_json())
-                    csv = out / f"timeseries-{run.key}.csv"
-                    write_csv(run.result, csv)
-                    rep.files.append(csv)
-                if cfg.plots:
-                    from .plotting import plot_paper_figures
 
-                    suffix = f"-{preset}" if tm == "zoh" else f"-{preset}-continuous"
-                    dt_label = (f"ZOH dt = {scenario.dt * 1e3:g} ms" if tm == "zoh"
-                                else "continuous")
-                    bar.label = f"figures {preset} / {tm}"
-                    bar.update(0.0)
-                    rep.files += plot_paper_figures(
-                        {m: r.result for m, r in group.items()}, scenario, out, suffix,
-                        title=f"({scenario.name}, preset {preset}, {dt_label})",
-                        dt=scenario.dt if tm == "zoh" else None,
-                    )
-                if preset == base_preset:
-                    findings.setdefault("runs", {})
-                    f = paper_finding([group["proposed"], group["inflexible"], group["no_cbf"]],
-                                      scenario)
-                    findings["runs"].update(f.pop("runs"))
-                    findings.update(f)
-                if preset == robust_preset:
-                    f = robust_facts(list(group.values()), scenario, base_params, closest)
-                    runs_f = f.pop("runs", {})
-                    facts.setdefault("runs", {}).update(runs_f)
-                    facts.update(f)
-                del group
-        if base_preset in presets and "zoh" in time_models:
-            rep.paper_dt_scan = paper_dt_scan(scenario, base_preset, bar)
-        if do_sens and robust_preset is not None:
-            rep.sensitivity = run_sensitivity(scenario, robust_preset, scenario.dt, bar)
-            rep.ablations = run_ablations(scenario, base_preset, robust_preset, scenario.dt, bar)
-    finally:
-        bar.close()
+def _run_group(cfg: ReproduceConfig, plan: _Plan, preset: str, tm: str, bar: ProgressBar,
+               rep: Reproduction) -> dict[str, Run]:
+    """The three methods of one preset and time model: run, write their CSVs and figures."""
+    scenario, out = plan.scenario, plan.out
+    group: dict[str, Run] = {}
+    for method in METHODS:
+        bar.start(f"{preset} / {method} / {tm}")
+        run = execute(scenario, preset, method, tm, scenario.dt,
+                      progress=bar.update, closest=plan.closest)
+        bar.finish_item()
+        group[method] = run
+        rep.runs.append(run.to_json())
+        csv = out / f"timeseries-{run.key}.csv"
+        write_csv(run.result, csv)
+        rep.files.append(csv)
+    if cfg.plots:
+        from ..plotting.simulation import plot_paper_figures
 
+        suffix = f"-{preset}" if tm == "zoh" else f"-{preset}-continuous"
+        dt_label = f"ZOH dt = {scenario.dt * 1e3:g} ms" if tm == "zoh" else "continuous"
+        bar.label = f"figures {preset} / {tm}"
+        bar.update(0.0)
+        rep.files += plot_paper_figures(
+            {m: r.result for m, r in group.items()}, scenario, out, suffix,
+            title=f"({scenario.name}, preset {preset}, {dt_label})",
+            dt=scenario.dt if tm == "zoh" else None,
+        )
+    return group
+
+
+def _collect(plan: _Plan, preset: str, group: dict[str, Run], findings: dict[str, Any],
+             facts: dict[str, Any]) -> None:
+    """Add one group's paper finding (base preset) or robust facts (robust preset)."""
+    if preset == plan.base_preset:
+        findings.setdefault("runs", {})
+        f = paper_finding([group["proposed"], group["inflexible"], group["no_filter"]],
+                          plan.scenario)
+        findings["runs"].update(f.pop("runs"))
+        findings.update(f)
+    if preset == plan.robust_preset:
+        f = robust_facts(list(group.values()), plan.scenario, plan.base_params, plan.closest)
+        runs_f = f.pop("runs", {})
+        facts.setdefault("runs", {}).update(runs_f)
+        facts.update(f)
+
+
+def _write_json_files(plan: _Plan, rep: Reproduction) -> None:
+    """metrics.json and, when anything was scanned, sensitivity.json."""
+    scenario, out = plan.scenario, plan.out
     doc = {"scenario": scenario.name, "runs": rep.runs}
     metrics_path = out / "metrics.json"
     metrics_path.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
     rep.files.insert(0, metrics_path)
-    if rep.sensitivity is not None or rep.paper_dt_scan is not None:
-        sens_doc = {
-            "scenario": scenario.name,
-            "preset": robust_preset if rep.sensitivity is not None else None,
-            "method": "proposed",
-            "time_model": "zoh",
-            "dt": scenario.dt,
-            "limits": {"u_after_5s": U_LIMIT, "w_after_5s": W_LIMIT,
-                       "recovery_e1": recovery_threshold(scenario)},
-            "rows": rep.sensitivity or [],
-            "ablations": rep.ablations or [],
-            "paper_dt_scan": rep.paper_dt_scan or [],
-        }
-        sens_path = out / "sensitivity.json"
-        sens_path.write_text(json.dumps(_jsonable(sens_doc), indent=2, allow_nan=False) + "\n")
-        rep.files.append(sens_path)
-    rep.wall_time = time.perf_counter() - start
+    if rep.sensitivity is None and rep.paper_dt_scan is None:
+        return
+    sens_doc = {
+        "scenario": scenario.name,
+        "preset": plan.robust_preset if rep.sensitivity is not None else None,
+        "method": "proposed",
+        "time_model": "zoh",
+        "dt": scenario.dt,
+        "limits": {"u_after_5s": U_LIMIT, "w_after_5s": W_LIMIT,
+                   "recovery_e1": recovery_threshold(scenario)},
+        "rows": rep.sensitivity or [],
+        "ablations": rep.ablations or [],
+        "paper_dt_scan": rep.paper_dt_scan or [],
+    }
+    sens_path = out / "sensitivity.json"
+    sens_path.write_text(json.dumps(_jsonable(sens_doc), indent=2, allow_nan=False) + "\n")
+    rep.files.append(sens_path)
 
-    from .report import render_report
 
-    report_path = out / "REPORT.md"
-    report_path.write_text(render_report({
+def _report_context(cfg: ReproduceConfig, plan: _Plan, rep: Reproduction,
+                    findings: dict[str, Any], facts: dict[str, Any]) -> dict[str, Any]:
+    """The dict :func:`safetrack.paper.report.render_report` renders."""
+    scenario = plan.scenario
+    return {
         "scenario": scenario.name,
         "description": scenario.description,
         "command": cfg.command,
@@ -1028,23 +1050,23 @@ def reproduce(cfg: ReproduceConfig) -> Reproduction:
         "t_final": scenario.t_final,
         "dt": scenario.dt,
         "closest": [{"distance": d, "time": tc, "safe_radius": s}
-                    for (d, tc), s in zip(closest, scenario.safe_radii())],
+                    for (d, tc), s in zip(plan.closest, scenario.safe_radii())],
         "obstacles": [{"position": [float(v) for v in np.asarray(o.position).reshape(2)],
                        "velocity": [float(v) for v in np.asarray(o.velocity).reshape(2)],
                        "radius": float(o.radius), "margin": float(o.margin)}
                       for o in scenario.obstacles],
-        "base_preset": base_preset,
-        "robust_preset": robust_preset,
-        "presets": presets,
-        "time_models": time_models,
+        "base_preset": plan.base_preset,
+        "robust_preset": plan.robust_preset,
+        "presets": plan.presets,
+        "time_models": plan.time_models,
         "runs": rep.runs,
         "objectives": {f"{r['preset']}-{r['method']}-{r['time_model']}": objectives(r)
                        for r in rep.runs},
         "paper_finding": findings,
         "paper_dt_scan": rep.paper_dt_scan,
         "robust_facts": facts,
-        "changes": param_changes(base_params, robust_params) if robust_params is not None
-        else [],
+        "changes": (param_changes(plan.base_params, plan.robust_params)
+                    if plan.robust_params is not None else []),
         "sensitivity": rep.sensitivity,
         "ablations": rep.ablations,
         "continuous": {"method": CONTINUOUS_METHOD, "rtol": CONTINUOUS_RTOL,
@@ -1053,7 +1075,40 @@ def reproduce(cfg: ReproduceConfig) -> Reproduction:
                    "recovery_e1": recovery_threshold(scenario)},
         "files": sorted(p.name for p in rep.files) + ["REPORT.md"],
         "wall_time": rep.wall_time,
-    }))
+    }
+
+
+def reproduce(cfg: ReproduceConfig) -> Reproduction:
+    """Run every (preset, time model, method) and write the files into cfg.out."""
+    start = time.perf_counter()
+    plan = _plan(cfg)
+    _print_closest(cfg, plan)
+    bar = ProgressBar(_item_count(plan), enabled=cfg.progress)
+    scenario = plan.scenario
+    rep = Reproduction(out=plan.out, scenario=scenario)
+    findings: dict[str, Any] = {}
+    facts: dict[str, Any] = {}
+    try:
+        for preset in plan.presets:
+            for tm in plan.time_models:
+                group = _run_group(cfg, plan, preset, tm, bar, rep)
+                _collect(plan, preset, group, findings, facts)
+                del group
+        if plan.base_preset in plan.presets and "zoh" in plan.time_models:
+            rep.paper_dt_scan = paper_dt_scan(scenario, plan.base_preset, bar)
+        if plan.sensitivity and plan.robust_preset is not None:
+            rep.sensitivity = run_sensitivity(scenario, plan.robust_preset, scenario.dt, bar)
+            rep.ablations = run_ablations(scenario, plan.base_preset, plan.robust_preset,
+                                          scenario.dt, bar)
+    finally:
+        bar.close()
+    _write_json_files(plan, rep)
+    rep.wall_time = time.perf_counter() - start
+
+    from .report import render_report
+
+    report_path = plan.out / "REPORT.md"
+    report_path.write_text(render_report(_report_context(cfg, plan, rep, findings, facts)))
     rep.files.append(report_path)
     return rep
 

@@ -21,7 +21,7 @@ from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.patches import Circle as CirclePatch  # noqa: E402
 
-from .scenarios import Scenario, obstacle_centres  # noqa: E402
+from ..scenarios import Scenario, obstacle_centres  # noqa: E402
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -251,12 +251,12 @@ def plot_all(result: Any, scenario: Scenario, out_dir: PathLike) -> list[Path]:
 # ------------------------------------------------------------ the paper's Figs. 1-5 ---
 #
 # Each function takes the runs of one preset and time model keyed by method name
-# ("proposed", "no_cbf", "inflexible"); a method that was not run is drawn as "not run".
+# ("proposed", "no_filter", "inflexible"); a method that was not run is drawn as "not run".
 
 #: Colour and legend label of each compared method.
 METHOD_STYLE: dict[str, tuple[str, str]] = {
     "proposed": ("tab:orange", "proposed"),
-    "no_cbf": ("tab:cyan", "no CBF (w = w*)"),
+    "no_filter": ("tab:cyan", "no CBF (w = w*)"),
     "inflexible": ("tab:blue", "inflexible PPC (eta = 0)"),
 }
 
@@ -274,7 +274,7 @@ def _outcome(result: Any) -> str:
         return "completed"
     kind = getattr(result, "failure_kind", None)
     if not isinstance(kind, str) or not kind:
-        from . import _core
+        from .. import _core
 
         kind = _core.status.to_string(int(result.failure_status))
     return f"stopped at {float(result.failure_time):.2f} s ({kind})"
@@ -283,6 +283,66 @@ def _outcome(result: Any) -> str:
 def _not_run(ax: Axes, method: str) -> None:
     ax.text(0.5, 0.5, f"{_method_label(method)}: not run", transform=ax.transAxes,
             ha="center", va="center", color="0.4")
+
+
+def _fig1_limits(scenario: Scenario, snaps: Sequence[float],
+                 p_ref: np.ndarray) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Axis limits of Fig. 1 that hold the reference, the start and every safe disc."""
+    xs = [p_ref[:, 0]]
+    ys = [p_ref[:, 1]]
+    for o in scenario.obstacles:
+        c = obstacle_centres(o, np.asarray(snaps))
+        r = float(o.radius + o.margin)
+        xs += [c[:, 0] - r, c[:, 0] + r]
+        ys += [c[:, 1] - r, c[:, 1] + r]
+    xs.append(np.array([scenario.initial_pose[0]]))
+    ys.append(np.array([scenario.initial_pose[1]]))
+    x_lim = (float(min(a.min() for a in xs)) - 2.0, float(max(a.max() for a in xs)) + 2.0)
+    y_lim = (float(min(a.min() for a in ys)) - 2.0, float(max(a.max() for a in ys)) + 2.0)
+
+    return x_lim, y_lim
+
+
+def _fig1_panel(ax: Axes, snap: float, scenario: Scenario, t_ref: np.ndarray,
+               p_ref: np.ndarray, series: dict[str, Any],
+               limits: tuple[tuple[float, float], tuple[float, float]]) -> None:
+    """One snapshot of Fig. 1: the paths so far and the obstacles at that time."""
+    x_lim, y_lim = limits
+    sel = t_ref <= snap + 1e-9
+    ax.plot(p_ref[:, 0], p_ref[:, 1], color="0.85", lw=0.8)
+    ax.plot(p_ref[sel, 0], p_ref[sel, 1], color="k", lw=0.9, ls="--",
+            label="reference $p_d$")
+    p_now = np.asarray(scenario.reference.sample(snap)[0], dtype=float)
+    ax.plot(p_now[0], p_now[1], marker="x", color="k", ms=6, ls="none")
+    for k, obstacle in enumerate(scenario.obstacles):
+        c = obstacle_centres(obstacle, np.array([snap]))[0]
+        colour = _obstacle_colour(k)
+        ax.add_patch(CirclePatch(tuple(c), float(obstacle.radius), color=colour, alpha=0.45,
+                                 label=f"obstacle {k + 1}"))
+        ax.add_patch(CirclePatch(tuple(c), float(obstacle.radius + obstacle.margin),
+                                 fill=False, ls="--", lw=0.8, color=colour))
+    for method, (completed, t, td, xd, yd) in series.items():
+        colour = _method_colour(method)
+        keep = td <= snap + 1e-9
+        if not keep.any():
+            continue
+        ax.plot(xd[keep], yd[keep], color=colour, lw=1.8 if method == "proposed" else 1.2,
+                label=_method_label(method))
+        t_end = float(t[-1])
+        if not completed and t_end < snap - 1e-9:
+            ax.plot(xd[keep][-1], yd[keep][-1], marker="*", ms=10, color=colour, ls="none",
+                    markeredgecolor="k", markeredgewidth=0.5)
+            ax.annotate(f"stopped at {t_end:.1f} s", (xd[keep][-1], yd[keep][-1]),
+                        xytext=(5, 5), textcoords="offset points", fontsize=7, color=colour)
+        else:
+            ax.plot(xd[keep][-1], yd[keep][-1], marker="o", ms=4, color=colour, ls="none")
+    ax.set_xlim(*x_lim)
+    ax.set_ylim(*y_lim)
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_ylabel("y [m]")
+    ax.text(0.005, 0.93, f"t = {snap:g} s", transform=ax.transAxes, fontsize=8,
+            va="top", bbox={"fc": "white", "ec": "none", "alpha": 0.7})
+    ax.grid(True, lw=0.3)
 
 
 def plot_fig1_trajectory(
@@ -307,17 +367,7 @@ def plot_fig1_trajectory(
 
     t_ref = np.linspace(scenario.t0, scenario.t_final, 3001)
     p_ref = np.asarray(scenario.reference.sample_many(t_ref)[0])
-    xs = [p_ref[:, 0]]
-    ys = [p_ref[:, 1]]
-    for o in scenario.obstacles:
-        c = obstacle_centres(o, np.asarray(snaps))
-        r = float(o.radius + o.margin)
-        xs += [c[:, 0] - r, c[:, 0] + r]
-        ys += [c[:, 1] - r, c[:, 1] + r]
-    xs.append(np.array([scenario.initial_pose[0]]))
-    ys.append(np.array([scenario.initial_pose[1]]))
-    x_lim = (float(min(a.min() for a in xs)) - 2.0, float(max(a.max() for a in xs)) + 2.0)
-    y_lim = (float(min(a.min() for a in ys)) - 2.0, float(max(a.max() for a in ys)) + 2.0)
+    limits = _fig1_limits(scenario, snaps, p_ref)
 
     series = {}
     # The proposed method last, so that it is drawn on top.
@@ -329,41 +379,7 @@ def plot_fig1_trajectory(
                           _down(result.y, s))
 
     for ax, snap in zip(axes_list, snaps):
-        sel = t_ref <= snap + 1e-9
-        ax.plot(p_ref[:, 0], p_ref[:, 1], color="0.85", lw=0.8)
-        ax.plot(p_ref[sel, 0], p_ref[sel, 1], color="k", lw=0.9, ls="--",
-                label="reference $p_d$")
-        p_now = np.asarray(scenario.reference.sample(snap)[0], dtype=float)
-        ax.plot(p_now[0], p_now[1], marker="x", color="k", ms=6, ls="none")
-        for k, obstacle in enumerate(scenario.obstacles):
-            c = obstacle_centres(obstacle, np.array([snap]))[0]
-            colour = _obstacle_colour(k)
-            ax.add_patch(CirclePatch(tuple(c), float(obstacle.radius), color=colour, alpha=0.45,
-                                     label=f"obstacle {k + 1}"))
-            ax.add_patch(CirclePatch(tuple(c), float(obstacle.radius + obstacle.margin),
-                                     fill=False, ls="--", lw=0.8, color=colour))
-        for method, (completed, t, td, xd, yd) in series.items():
-            colour = _method_colour(method)
-            keep = td <= snap + 1e-9
-            if not keep.any():
-                continue
-            ax.plot(xd[keep], yd[keep], color=colour, lw=1.8 if method == "proposed" else 1.2,
-                    label=_method_label(method))
-            t_end = float(t[-1])
-            if not completed and t_end < snap - 1e-9:
-                ax.plot(xd[keep][-1], yd[keep][-1], marker="*", ms=10, color=colour, ls="none",
-                        markeredgecolor="k", markeredgewidth=0.5)
-                ax.annotate(f"stopped at {t_end:.1f} s", (xd[keep][-1], yd[keep][-1]),
-                            xytext=(5, 5), textcoords="offset points", fontsize=7, color=colour)
-            else:
-                ax.plot(xd[keep][-1], yd[keep][-1], marker="o", ms=4, color=colour, ls="none")
-        ax.set_xlim(*x_lim)
-        ax.set_ylim(*y_lim)
-        ax.set_aspect("equal", adjustable="box")
-        ax.set_ylabel("y [m]")
-        ax.text(0.005, 0.93, f"t = {snap:g} s", transform=ax.transAxes, fontsize=8,
-                va="top", bbox={"fc": "white", "ec": "none", "alpha": 0.7})
-        ax.grid(True, lw=0.3)
+        _fig1_panel(ax, snap, scenario, t_ref, p_ref, series, limits)
     axes_list[-1].set_xlabel("x [m]")
     seen: dict[str, Any] = {}
     for ax in axes_list:
@@ -435,9 +451,9 @@ def plot_eta_figure(result: Any) -> Figure:
 def plot_fig4_distances(
     runs: dict[str, Any], path: PathLike, safe_radii: Sequence[float], title: str = ""
 ) -> Path:
-    """Fig. 4: distance to each obstacle, (a) with the CBF (proposed), (b) without (no_cbf)."""
+    """Fig. 4: distance to each obstacle, (a) with the CBF (proposed), (b) without (no_filter)."""
     fig, axes = plt.subplots(1, 2, figsize=(13, 4.5), sharey=True)
-    for ax, method, letter in zip(axes, ("proposed", "no_cbf"), "ab"):
+    for ax, method, letter in zip(axes, ("proposed", "no_filter"), "ab"):
         result = runs.get(method)
         if result is None:
             _not_run(ax, method)

@@ -1,6 +1,6 @@
 """REPORT.md of ``safetrack reproduce``, rendered from the measured numbers.
 
-:func:`render_report` takes the context dict that :func:`safetrack.reproduce.reproduce` builds
+:func:`render_report` takes the context dict that :func:`safetrack.paper.reproduce.reproduce` builds
 (runs, the analyses of the paper preset, the robust preset's derived quantities, ablations and the
 sensitivity table) and writes Markdown. Every number in the output comes from that dict: from the
 runs or computed from the parameters they used. The prose is conditional on the measurements
@@ -142,7 +142,7 @@ def _setup(ctx: dict[str, Any]) -> list[str]:
         f"the four eta, solved by scipy's {c['method']} (rtol = {c['rtol']:g}, atol = "
         f"{c['atol']:g}), sampled every {c['sample_dt']:g} s (`safetrack.continuous`).",
         "",
-        "Methods: `proposed` (flexible bounds + CBF filter), `no_cbf` (flexible bounds, w = w*: "
+        "Methods: `proposed` (flexible bounds + CBF filter), `no_filter` (flexible bounds, w = w*: "
         "`Method.no_filter`), `inflexible` (eta = 0, with the CBF: the paper's comparison [9]). "
         "A run stops at the first of: an error at or beyond its flexible bound, |e2| >= pi/2, "
         "e1 = 0 (e1 <= e1_min), a non-finite value, or a solver failure; `failure` records the "
@@ -176,13 +176,12 @@ def _setup(ctx: dict[str, Any]) -> list[str]:
     return lines
 
 
-def _summary(ctx: dict[str, Any]) -> list[str]:
+def _summary_proposed(ctx: dict[str, Any], good: list[str], bad: list[str]) -> None:
+    """The proposed method of the base and the robust preset: completes, meets objectives?"""
     runs = ctx["runs"]
     objs = ctx["objectives"]
     base = ctx["base_preset"]
     robust = ctx["robust_preset"]
-    good: list[str] = []
-    bad: list[str] = []
     for tm in ctx["time_models"]:
         r = _find(runs, base, "proposed", tm)
         if r is None:
@@ -219,9 +218,15 @@ def _summary(ctx: dict[str, Any]) -> list[str]:
                 f"{flist(r['min_clearance'], '.4f')} m, worst margins e1 "
                 f"{fnum(r['worst_margin_e1'])}, e2 {fnum(r['worst_margin_e2'])})."
             )
+
+
+def _summary_comparisons(ctx: dict[str, Any], good: list[str], bad: list[str]) -> None:
+    """Figs. 4(b) and 2(d): does each comparison method show the paper's contrast?"""
+    runs = ctx["runs"]
+    objs = ctx["objectives"]
     for preset in ctx["presets"]:
         for tm in ctx["time_models"]:
-            r = _find(runs, preset, "no_cbf", tm)
+            r = _find(runs, preset, "no_filter", tm)
             if r is None:
                 continue
             crossed = [k + 1 for k, c in enumerate(r["min_clearance"])
@@ -265,6 +270,13 @@ def _summary(ctx: dict[str, Any]) -> list[str]:
                     f"({_objective_word(objs[f'{preset}-inflexible-{tm}'])}): the paper's "
                     "contrast is not shown."
                 )
+
+
+def _summary(ctx: dict[str, Any]) -> list[str]:
+    good: list[str] = []
+    bad: list[str] = []
+    _summary_proposed(ctx, good, bad)
+    _summary_comparisons(ctx, good, bad)
     lines = ["## Summary", "", "### What reproduced", ""]
     lines += [f"- {t}" for t in good] or ["- nothing"]
     lines += ["", "### What did not reproduce", ""]
@@ -273,11 +285,8 @@ def _summary(ctx: dict[str, Any]) -> list[str]:
     return lines
 
 
-def _paper_section(ctx: dict[str, Any]) -> list[str]:
-    pf = ctx["paper_finding"]
-    if not pf or "runs" not in pf:
-        return []
-    base = ctx["base_preset"]
+def _paper_intro(pf: dict[str, Any], base: str) -> list[str]:
+    """Why eq. (12) pins e1 to the band's centre, which tends to 0 with the paper's deltas."""
     lines = [f"## What happens with the paper's parameters (preset `{base}`)", ""]
     d_r, d_l, r_inf = pf["delta_1r"], pf["delta_1l"], pf["rho_1inf"]
     lines += [
@@ -301,6 +310,12 @@ def _paper_section(ctx: dict[str, Any]) -> list[str]:
         "Measured:",
         "",
     ]
+    return lines
+
+
+def _paper_measured(pf: dict[str, Any]) -> list[str]:
+    """The table of the base preset's runs: stop, e1 samples, fitted decay, eq. (12)."""
+    lines: list[str] = []
     rows = []
     for key in sorted(pf["runs"]):
         r = pf["runs"][key]
@@ -328,6 +343,12 @@ def _paper_section(ctx: dict[str, Any]) -> list[str]:
         "sampled one only approximately.",
         "",
     ]
+    return lines
+
+
+def _paper_continuous(pf: dict[str, Any]) -> list[str]:
+    """The continuous-time run of the base preset, in words."""
+    lines: list[str] = []
     cont = pf["runs"].get("proposed-continuous")
     if cont is not None:
         fit = cont["fit"]
@@ -346,13 +367,18 @@ def _paper_section(ctx: dict[str, Any]) -> list[str]:
                     "is microns away, phi_d swings at a rate of order u / e1, and e2 runs out "
                     "of its band")
         txt += "."
-        nc = pf["runs"].get("no_cbf-continuous")
+        nc = pf["runs"].get("no_filter-continuous")
         if nc is not None:
             txt += (f" Without the CBF nothing disturbs the decay and the run ends when e1 "
                     f"reaches e1_min: {outcome(nc)}.")
         lines += [txt, ""]
+    return lines
+
+
+def _paper_sampled(pf: dict[str, Any], scan: Sequence[dict[str, Any]]) -> list[str]:
+    """The sampled run of the base preset and the dt scan."""
+    lines: list[str] = []
     zoh = pf["runs"].get("proposed-zoh")
-    scan = ctx.get("paper_dt_scan") or []
     if zoh is not None:
         txt = (f"The sampled controller breaks earlier. At dt = {fdt(zoh['dt'])} it "
                f"{outcome(zoh).replace('stopped', 'stops')}: e1 was {fsig(zoh['e1_before_end'])}"
@@ -383,6 +409,18 @@ def _paper_section(ctx: dict[str, Any]) -> list[str]:
         lines += _table(["dt", "stop", "kind", "e1 at the stop [m]", "|u| dt / 2 [m]",
                          "predicted stop [s]", "CBF first active [s]"], rows)
         lines.append("")
+    return lines
+
+
+def _paper_section(ctx: dict[str, Any]) -> list[str]:
+    pf = ctx["paper_finding"]
+    if not pf or "runs" not in pf:
+        return []
+    scan = ctx.get("paper_dt_scan") or []
+    lines = _paper_intro(pf, ctx["base_preset"])
+    lines += _paper_measured(pf)
+    lines += _paper_continuous(pf)
+    lines += _paper_sampled(pf, scan)
     lines += _verdict(pf, scan)
     lines += [
         "This is the paper's preset exactly as given (with the four values the paper omits "
@@ -491,6 +529,130 @@ def _ablation_sentence(ctx: dict[str, Any], prefix: str) -> str:
     return " Reverting it with every other change kept (ZOH, measured): " + "; ".join(parts) + "."
 
 
+def _why_delta_l(ctx: dict[str, Any], facts: dict[str, Any]) -> str:
+    """Why perf_1.delta_l: the band centre's limit moves off zero."""
+    rf = facts["runs"]
+    finals = [fsig(r["final_e1"]) for k, r in rf.items() if k.startswith("proposed-")]
+    return (
+        "- **delta_1l** (the paper's own freedom 0 <= delta <= 1). Eq. (12) drives e1 onto "
+        "the band centre c_1, whose limit away from obstacles is rho_1inf (delta_1r - "
+        f"delta_1l) / 2: {fsig(facts['base_centre_limit'])} m with the paper's values, "
+        f"{fsig(facts['centre_limit'])} m here. e1 therefore settles on a positive distance "
+        "instead of decaying to the singularity of phi_d (measured final e1: "
+        f"{', '.join(finals)} m). It is the centre that keeps e1 off zero, not the lower "
+        f"edge: -e_1l still tends to -delta_1l rho_1inf = {fsig(facts['e1_lower_limit'])} m."
+        + _ablation_sentence(ctx, "perf_1.delta_l")
+    )
+
+
+def _why_tau_scale_e1(ctx: dict[str, Any], facts: dict[str, Any], main: dict[str, Any],
+                      cont: dict[str, Any] | None) -> str:
+    """Why tau_scale (1r, 1l): unequal inputs make e1 rise past an obstacle."""
+    ts = facts["tau_scale"]
+    peaks = main.get("peak_e1") or []
+    k2 = {row["name"]: row for row in (ctx.get("sensitivity") or [])}.get("kappa_1 x2")
+    return (
+        "- **tau_scale (1r, 1l)**: the inputs tau_1r, tau_1l of eq. (7) are scaled by "
+        f"({ts[0]:g}, {ts[1]:g}). With zeta_1 held near 0 by eq. (12), e1 follows c_1, which "
+        "rises by (eta_1r - eta_1l) / 2, and eta settles at its equilibrium tau / kappa_1: "
+        "a rise of (ts_1r - ts_1l) tau_bar / (2 kappa_1) = "
+        f"({ts[0]:g} - {ts[1]:g}) x {facts['tau_bar']:g} / (2 x "
+        f"{_kappa1(ctx):g}) = {fsig(facts['rise'])} m. With the paper's equal inputs the two "
+        "sides cancel and e1 does not rise at all, but an obstacle whose safe disc covers the "
+        "reference can only be passed if e1 grows by the safe radius minus the closest "
+        "distance: " + ", ".join(fsig(v) + " m" for v in facts["rise_needed"])
+        + " for the obstacles here. Measured peak e1 near each obstacle: "
+        + ", ".join(fsig(v) + " m" for v in peaks)
+        + ". The preset's rise is about twice the largest need, so that kappa_1 doubled "
+        f"(rise {fsig(facts['rise'] / 2.0)} m) still suffices"
+        + (f" (sensitivity row kappa_1 x2: {_row_outcome(k2)})" if k2 is not None else "")
+        + ". Because the guidance laws carry tau_l - tau_r, eq. (12) remains exact: "
+        "zeta_1 deviates from zeta_1(t_ref) e^(-L1 (t - t_ref)) by at most "
+        + (f"{_pin(cont.get('zeta1_pin_error'))} in the continuous run (through every "
+           "obstacle passage) and " if cont else "")
+        + f"{_pin(main.get('zeta1_pin_error'))} in the sampled one"
+        + "." + _ablation_sentence(ctx, "tau_scale")
+    )
+
+
+def _why_tau_scale_e2(facts: dict[str, Any], main: dict[str, Any]) -> str:
+    """Why tau_scale (2r, 2l): the e2 band must hold the heading error the CBF forces."""
+    e2_lim = facts["e2_band_limit"]
+    inflex = facts["e2_inflexible_limit"]
+    ts = facts["tau_scale"]
+    return (
+        f"- **tau_scale (2r, 2l) = ({ts[2]:g}, {ts[3]:g})**: the CBF turns the robot away from the "
+        f"reference bearing; measured max abs(e2) = {fnum(main.get('max_abs_e2'))} rad. The "
+        f"inflexible e2 band tends to (-{fsig(inflex[1])}, {fsig(inflex[0])}) rad, far too "
+        "narrow (this is why the inflexible method stops, Fig. 2(d)); with eta_2 at its "
+        f"equilibrium ts_2 tau_bar / kappa_2 the flexible band reaches (-{fsig(e2_lim[1])}, "
+        f"{fsig(e2_lim[0])}) rad, and the worst e2 margin measured is "
+        f"{fnum(main.get('worst_margin_e2'))}."
+    )
+
+
+def _why_iota(ctx: dict[str, Any], facts: dict[str, Any], main: dict[str, Any]) -> str:
+    """Why iota: tau must saturate before the CBF acts."""
+    base = ctx["base_preset"]
+    act = main.get("first_filter_active_distance")
+    est = main.get("activation_estimate")
+    radii = [o["radius"] for o in ctx["obstacles"]]
+    r0 = min(radii)
+    lg = math.log1p(facts["tau_bar"]) if math.isfinite(facts["tau_bar"]) else math.inf
+    iota_min = None
+    if act is not None and math.isfinite(lg):
+        iota_min = (act * (1.0 + lg) - r0 * lg) / r0
+    sens = {row["name"]: row for row in (ctx.get("sensitivity") or [])}
+    half = sens.get("iota x0.5")
+    return (
+        f"- **iota** (not given by the paper; {_base_iota(ctx):g} in `{base}`): tau of eq. (7) "
+        f"starts at d_o = iota R_o = {', '.join(fsig(v) for v in facts['onset'])} m and, "
+        "capped at tau_bar, saturates at d_sat = (iota R_o + R_o ln(1 + tau_bar)) / (1 + "
+        f"ln(1 + tau_bar)) = {', '.join(fsig(v) for v in facts['d_sat'])} m (with "
+        f"iota = {_base_iota(ctx):g}: {', '.join(fsig(v) for v in facts['d_sat_base'])} m). "
+        "The CBF starts to act at roughly u / alpha + sqrt((u / alpha)^2 + r_s^2) "
+        f"(r_s = R_o + rho_o) = {fsig(est)} m; measured first activation at "
+        f"{fsig(act)} m from the obstacle. So with this iota eta_1r has been driven to its "
+        "cap, and e1 has grown, before the filter acts. Scaling rule: iota R_o is a "
+        "distance, chosen so that d_sat(iota) is beyond the activation distance, i.e. iota "
+        ">= (d_act (1 + ln(1 + tau_bar)) - R_o ln(1 + tau_bar)) / R_o"
+        + (f" = {fsig(iota_min)} here" if iota_min is not None else "")
+        + "; d_act grows with u / alpha and r_s, so iota scales like d_act / R_o."
+        + (f" The rule has margin: iota halved ({half['change']}) gives "
+           f"{_row_outcome(half)}." if half is not None else "")
+        + _ablation_sentence(ctx, "iota")
+    )
+
+
+def _why_tau_max(ctx: dict[str, Any], facts: dict[str, Any], main: dict[str, Any]) -> str:
+    """Why tau_max: Lemma 1 needs a bounded input."""
+    return (
+        f"- **tau_max = {fsig(facts['tau_bar'])}**: Lemma 1 assumes a bounded input, "
+        "abs(tau) <= tau_bar, and bounds eta by it. The paper's tau = exp((iota R_o - d_o) / "
+        "(d_o - R_o)) - 1 is not bounded: at the safe radius it would be "
+        + ", ".join(fsig(v) for v in facts["tau_uncapped_at_safe"])
+        + f" with iota = {facts['iota']:g}, and the rise of e1 proportional to it. The cap "
+        "also bounds the catch-up speed after each obstacle (measured max abs(u) after 5 s: "
+        f"{fnum(main.get('max_abs_u_after_5s'))} m/s)." + _ablation_sentence(ctx, "tau_max")
+    )
+
+
+def _ablation_table(ctx: dict[str, Any]) -> list[str]:
+    """Each change of the robust preset reverted alone."""
+    lines: list[str] = []
+    abl = ctx.get("ablations") or []
+    if abl:
+        lines += ["### Ablations: each change reverted alone (ZOH, proposed method)", ""]
+        rows = [[a["name"], a["change"], _row_outcome(a),
+                 fnum(_min(a["min_clearance"]), ".4f"), fnum(a["worst_margin_e1"]),
+                 fnum(a["worst_margin_e2"]), fsig(_max(a["peak_e1"])), fsig(a["final_e1"])]
+                for a in abl]
+        lines += _table(["case", "change", "outcome", "min clearance [m]", "margin e1",
+                         "margin e2", "peak e1 [m]", "final e1 [m]"], rows)
+        lines.append("")
+    return lines
+
+
 def _robust_section(ctx: dict[str, Any]) -> list[str]:
     robust = ctx["robust_preset"]
     facts = ctx["robust_facts"]
@@ -517,99 +679,19 @@ def _robust_section(ctx: dict[str, Any]) -> list[str]:
 
     if "perf_1.delta_l" in fields:
         explained.add("perf_1.delta_l")
-        finals = [fsig(r["final_e1"]) for k, r in rf.items() if k.startswith("proposed-")]
-        lines.append(
-            "- **delta_1l** (the paper's own freedom 0 <= delta <= 1). Eq. (12) drives e1 onto "
-            "the band centre c_1, whose limit away from obstacles is rho_1inf (delta_1r - "
-            f"delta_1l) / 2: {fsig(facts['base_centre_limit'])} m with the paper's values, "
-            f"{fsig(facts['centre_limit'])} m here. e1 therefore settles on a positive distance "
-            "instead of decaying to the singularity of phi_d (measured final e1: "
-            f"{', '.join(finals)} m). It is the centre that keeps e1 off zero, not the lower "
-            f"edge: -e_1l still tends to -delta_1l rho_1inf = {fsig(facts['e1_lower_limit'])} m."
-            + _ablation_sentence(ctx, "perf_1.delta_l")
-        )
+        lines.append(_why_delta_l(ctx, facts))
     ts_changed = sorted(f for f in fields if f.startswith("tau_scale["))
     if any(f in ts_changed for f in ("tau_scale[1r]", "tau_scale[1l]")):
         explained.update(f for f in ts_changed if f in ("tau_scale[1r]", "tau_scale[1l]"))
-        ts = facts["tau_scale"]
-        peaks = main.get("peak_e1") or []
-        k2 = {row["name"]: row for row in (ctx.get("sensitivity") or [])}.get("kappa_1 x2")
-        lines.append(
-            "- **tau_scale (1r, 1l)**: the inputs tau_1r, tau_1l of eq. (7) are scaled by "
-            f"({ts[0]:g}, {ts[1]:g}). With zeta_1 held near 0 by eq. (12), e1 follows c_1, which "
-            "rises by (eta_1r - eta_1l) / 2, and eta settles at its equilibrium tau / kappa_1: "
-            "a rise of (ts_1r - ts_1l) tau_bar / (2 kappa_1) = "
-            f"({ts[0]:g} - {ts[1]:g}) x {facts['tau_bar']:g} / (2 x "
-            f"{_kappa1(ctx):g}) = {fsig(facts['rise'])} m. With the paper's equal inputs the two "
-            "sides cancel and e1 does not rise at all, but an obstacle whose safe disc covers the "
-            "reference can only be passed if e1 grows by the safe radius minus the closest "
-            "distance: " + ", ".join(fsig(v) + " m" for v in facts["rise_needed"])
-            + " for the obstacles here. Measured peak e1 near each obstacle: "
-            + ", ".join(fsig(v) + " m" for v in peaks)
-            + ". The preset's rise is about twice the largest need, so that kappa_1 doubled "
-            f"(rise {fsig(facts['rise'] / 2.0)} m) still suffices"
-            + (f" (sensitivity row kappa_1 x2: {_row_outcome(k2)})" if k2 is not None else "")
-            + ". Because the guidance laws carry tau_l - tau_r, eq. (12) remains exact: "
-            "zeta_1 deviates from zeta_1(t_ref) e^(-L1 (t - t_ref)) by at most "
-            + (f"{_pin(cont.get('zeta1_pin_error'))} in the continuous run (through every "
-               "obstacle passage) and " if cont else "")
-            + f"{_pin(main.get('zeta1_pin_error'))} in the sampled one"
-            + "." + _ablation_sentence(ctx, "tau_scale")
-        )
-    e2_lim = facts["e2_band_limit"]
-    inflex = facts["e2_inflexible_limit"]
-    ts = facts["tau_scale"]
+        lines.append(_why_tau_scale_e1(ctx, facts, main, cont))
     explained.update(f for f in ts_changed if f in ("tau_scale[2r]", "tau_scale[2l]"))
-    lines.append(
-        f"- **tau_scale (2r, 2l) = ({ts[2]:g}, {ts[3]:g})**: the CBF turns the robot away from the "
-        f"reference bearing; measured max abs(e2) = {fnum(main.get('max_abs_e2'))} rad. The "
-        f"inflexible e2 band tends to (-{fsig(inflex[1])}, {fsig(inflex[0])}) rad, far too "
-        "narrow (this is why the inflexible method stops, Fig. 2(d)); with eta_2 at its "
-        f"equilibrium ts_2 tau_bar / kappa_2 the flexible band reaches (-{fsig(e2_lim[1])}, "
-        f"{fsig(e2_lim[0])}) rad, and the worst e2 margin measured is "
-        f"{fnum(main.get('worst_margin_e2'))}."
-    )
+    lines.append(_why_tau_scale_e2(facts, main))
     if "iota" in fields:
         explained.add("iota")
-        act = main.get("first_filter_active_distance")
-        est = main.get("activation_estimate")
-        radii = [o["radius"] for o in ctx["obstacles"]]
-        r0 = min(radii)
-        lg = math.log1p(facts["tau_bar"]) if math.isfinite(facts["tau_bar"]) else math.inf
-        iota_min = None
-        if act is not None and math.isfinite(lg):
-            iota_min = (act * (1.0 + lg) - r0 * lg) / r0
-        sens = {row["name"]: row for row in (ctx.get("sensitivity") or [])}
-        half = sens.get("iota x0.5")
-        lines.append(
-            f"- **iota** (not given by the paper; {_base_iota(ctx):g} in `{base}`): tau of eq. (7) "
-            f"starts at d_o = iota R_o = {', '.join(fsig(v) for v in facts['onset'])} m and, "
-            "capped at tau_bar, saturates at d_sat = (iota R_o + R_o ln(1 + tau_bar)) / (1 + "
-            f"ln(1 + tau_bar)) = {', '.join(fsig(v) for v in facts['d_sat'])} m (with "
-            f"iota = {_base_iota(ctx):g}: {', '.join(fsig(v) for v in facts['d_sat_base'])} m). "
-            "The CBF starts to act at roughly u / alpha + sqrt((u / alpha)^2 + r_s^2) "
-            f"(r_s = R_o + rho_o) = {fsig(est)} m; measured first activation at "
-            f"{fsig(act)} m from the obstacle. So with this iota eta_1r has been driven to its "
-            "cap, and e1 has grown, before the filter acts. Scaling rule: iota R_o is a "
-            "distance, chosen so that d_sat(iota) is beyond the activation distance, i.e. iota "
-            ">= (d_act (1 + ln(1 + tau_bar)) - R_o ln(1 + tau_bar)) / R_o"
-            + (f" = {fsig(iota_min)} here" if iota_min is not None else "")
-            + "; d_act grows with u / alpha and r_s, so iota scales like d_act / R_o."
-            + (f" The rule has margin: iota halved ({half['change']}) gives "
-               f"{_row_outcome(half)}." if half is not None else "")
-            + _ablation_sentence(ctx, "iota")
-        )
+        lines.append(_why_iota(ctx, facts, main))
     if "tau_max" in fields:
         explained.add("tau_max")
-        lines.append(
-            f"- **tau_max = {fsig(facts['tau_bar'])}**: Lemma 1 assumes a bounded input, "
-            "abs(tau) <= tau_bar, and bounds eta by it. The paper's tau = exp((iota R_o - d_o) / "
-            "(d_o - R_o)) - 1 is not bounded: at the safe radius it would be "
-            + ", ".join(fsig(v) for v in facts["tau_uncapped_at_safe"])
-            + f" with iota = {facts['iota']:g}, and the rise of e1 proportional to it. The cap "
-            "also bounds the catch-up speed after each obstacle (measured max abs(u) after 5 s: "
-            f"{fnum(main.get('max_abs_u_after_5s'))} m/s)." + _ablation_sentence(ctx, "tau_max")
-        )
+        lines.append(_why_tau_max(ctx, facts, main))
     for lim, unit in (("u_max", "m/s"), ("w_max", "rad/s")):
         if lim in fields:
             explained.add(lim)
@@ -628,16 +710,7 @@ def _robust_section(ctx: dict[str, Any]) -> list[str]:
             )
     lines.append("")
     lines += _objective_table(ctx)
-    abl = ctx.get("ablations") or []
-    if abl:
-        lines += ["### Ablations: each change reverted alone (ZOH, proposed method)", ""]
-        rows = [[a["name"], a["change"], _row_outcome(a),
-                 fnum(_min(a["min_clearance"]), ".4f"), fnum(a["worst_margin_e1"]),
-                 fnum(a["worst_margin_e2"]), fsig(_max(a["peak_e1"])), fsig(a["final_e1"])]
-                for a in abl]
-        lines += _table(["case", "change", "outcome", "min clearance [m]", "margin e1",
-                         "margin e2", "peak e1 [m]", "final e1 [m]"], rows)
-        lines.append("")
+    lines += _ablation_table(ctx)
     return lines
 
 

@@ -43,7 +43,6 @@ Quaternions are (w, x, y, z) = (cos(phi / 2), 0, 0, sin(phi / 2)); positions are
 from __future__ import annotations
 
 import gc
-import json
 import math
 import os
 import select
@@ -58,8 +57,10 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ._core import DifferentialWheels, MecanumWheels, Obstacle
-from .scenarios import Scenario, load_scenario
+from .._core import DifferentialWheels, MecanumWheels, Obstacle
+from ..jsonio import write_json
+from ..scenarios import Scenario, load_scenario
+from .shared import latency_summary, lcm_types
 
 #: Default channel names (the bridge's defaults, bridge_config.hpp).
 DEFAULT_FRAME_CHANNEL = "MOCAP"
@@ -176,21 +177,6 @@ class ArenaStats:
     lcm_url: str = ""
 
 
-def latency_summary(samples_us: Any) -> dict[str, float | None]:
-    """median, p99, max, mean and n of a latency sample [us] (None when empty)."""
-    a = np.asarray(samples_us, dtype=float)
-    a = a[np.isfinite(a)]
-    if a.size == 0:
-        return {"median": None, "p99": None, "max": None, "mean": None, "n": 0}
-    return {
-        "median": float(np.median(a)),
-        "p99": float(np.percentile(a, 99)),
-        "max": float(a.max()),
-        "mean": float(a.mean()),
-        "n": int(a.size),
-    }
-
-
 def _yaw_quaternion(phi: float) -> list[float]:
     return [math.cos(0.5 * phi), 0.0, 0.0, math.sin(0.5 * phi)]
 
@@ -220,7 +206,6 @@ class Arena:
     def __init__(self, scenario: Scenario, options: ArenaOptions | None = None) -> None:
         import lcm
 
-        from .lcmlog import lcm_types
 
         self.scenario = scenario
         self.options = opts = options or ArenaOptions()
@@ -465,31 +450,6 @@ class Arena:
     def latencies_us(self) -> np.ndarray:
         """Every pose -> command latency sample of the run [us]."""
         return np.asarray(self._latencies, dtype=float)
-
-
-def write_json(path: Path | str, data: Any) -> Path:
-    """Write data as indented JSON (NaN/inf as null); creates the parent directory."""
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(_plain(data), indent=2) + "\n", encoding="utf-8")
-    return out
-
-
-def _plain(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, Path):
-        return str(value)
-    if isinstance(value, (np.floating, float)):
-        f = float(value)
-        return f if math.isfinite(f) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, np.bool_):
-        return bool(value)
-    return value
 
 
 def install_stop_handlers(stop: Callable[[], None]) -> dict[int, Any]:

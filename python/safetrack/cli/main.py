@@ -17,9 +17,11 @@ from typing import Any
 
 import numpy as np
 
-from . import _core, cli_lcm
-from .metrics import json_float, run_metrics
-from .scenarios import METHOD_NAMES, SCENARIOS, Scenario, closest_approaches, get_scenario
+from .. import _core
+from ..jsonio import params_to_json
+from ..metrics import json_float, run_metrics
+from ..scenarios import METHOD_NAMES, SCENARIOS, Scenario, closest_approaches, get_scenario
+from . import lab
 
 
 def _version() -> str:
@@ -110,56 +112,11 @@ def build_parser() -> argparse.ArgumentParser:
                      help="skip the PNG figures")
     rep.add_argument("--no-progress", dest="progress", action="store_false",
                      help="no progress bar on stderr")
-    cli_lcm.register(sub)  # arena, hil, plot-log (LCM)
+    lab.register(sub)  # arena, hil, plot-log (LCM)
     return parser
 
 
 # --------------------------------------------------------------------------- serialisation ---
-
-
-def to_json_value(value: Any) -> Any:
-    """Plain JSON for a parameter value: enums by name, structs as dicts, inf as "inf"."""
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        f = float(value)
-        if math.isnan(f):
-            return None
-        if math.isinf(f):
-            return "inf" if f > 0 else "-inf"
-        return f
-    if isinstance(value, str):
-        return value
-    if isinstance(value, (list, tuple, np.ndarray)):
-        return [to_json_value(v) for v in value]
-    name = getattr(value, "name", None)
-    if isinstance(name, str) and hasattr(type(value), "__members__"):
-        return name  # pybind11 or Python enum
-    fields = _public_fields(value)
-    if fields:
-        return {k: to_json_value(getattr(value, k)) for k in fields}
-    return str(value)
-
-
-def _public_fields(obj: Any) -> list[str]:
-    names = []
-    for k in dir(obj):
-        if k.startswith("_"):
-            continue
-        try:
-            v = getattr(obj, k)
-        except Exception:  # noqa: BLE001, S112 - a property that cannot be read is skipped
-            continue
-        if not callable(v):
-            names.append(k)
-    return names
-
-
-def params_to_json(params: Any) -> dict[str, Any]:
-    """Every ControllerParams field as plain JSON."""
-    return {k: to_json_value(getattr(params, k)) for k in _public_fields(params)}
 
 
 #: Scalar columns of the CSV, in order; h_<k> per obstacle follow.
@@ -249,7 +206,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     written: list[Path] = []
     if args.plots:
-        from .plotting import plot_all  # matplotlib is imported only when plotting
+        from ..plotting.simulation import plot_all  # matplotlib is imported only when plotting
 
         written += plot_all(result, scenario, out)
     run = {
@@ -271,7 +228,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from .reproduce import ReproduceConfig, reproduce
+    from ..paper.reproduce import ReproduceConfig, reproduce
 
     time_models = ("zoh", "continuous") if args.time_model == "both" else (args.time_model,)
     presets = None if args.preset == "all" else (args.preset,)
@@ -294,7 +251,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     rep = reproduce(cfg)
     print(f"{'preset':<8} {'model':<11} {'method':<10} {'outcome':<44} {'min clearance [m]':<26}"
           " objectives")
-    from .reproduce import objectives
+    from ..paper.reproduce import objectives
 
     for r in rep.runs:
         if r["completed"]:
@@ -324,7 +281,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # argparse: --help/--version (0) or a usage error (2)
         code = exc.code
         return code if isinstance(code, int) else (0 if code is None else 2)
-    commands = {"simulate": cmd_simulate, "reproduce": cmd_reproduce, **cli_lcm.COMMANDS}
+    commands = {"simulate": cmd_simulate, "reproduce": cmd_reproduce, **lab.COMMANDS}
     try:
         return commands[args.command](args)
     except ValueError as exc:

@@ -1,4 +1,4 @@
-"""Reading LCM logs of safetrack-bridge runs and their figures (``safetrack plot-log``).
+"""Reading LCM logs of safetrack-bridge runs: decoding, summary and replay.
 
 :func:`read_log` decodes an ``lcm-logger`` file into numpy arrays: the bridge's telemetry
 (``safetrack.controller_status_t``), its wheel commands (``safetrack.wheel_command_t``) and the
@@ -9,11 +9,7 @@ are picked by name (``CONTROLLER_STATUS``, ``WHEEL_COMMAND``, ``MOCAP``, ``MOCAP
 ``ARENA_TRUTH``; override with ``channels={"mocap": "OPTITRACK", ...}``), else the busiest
 channel. Packets that do not decode (a wrong fingerprint, truncated) are counted, not fatal.
 
-:func:`plot_log` writes the figures of a run -- the same for a simulated arena and for a real
-robot: ``trajectory.png`` (robot path, reference, obstacles), ``errors.png`` (e1, e2 with their
-flexible and inflexible bounds), ``h.png`` (the CBF h_o and the distances), ``wheel_speeds.png``
-and ``latency.png`` (the bridge's pose receipt -> command publication, and pose -> command as seen
-by the logger when the log has both).
+The figures of a log are drawn by :func:`safetrack.plotting.log.plot_log`.
 
 Times: ``t`` of the telemetry is the controller time (scenario t0 + pose utime offset);
 ``log_time`` is the logger's receive time [s] since the first event of the log.
@@ -30,7 +26,8 @@ from typing import Any, Union
 
 import numpy as np
 
-from .metrics import band_margin
+from ..metrics import band_margin
+from .shared import latency_summary, lcm_types
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -68,19 +65,6 @@ ROLE_TYPES: dict[str, str] = {
 }
 _COUNTERS = ("poses_received", "poses_rejected", "out_of_order", "decode_errors",
              "watchdog_trips", "inputs_rejected", "reset_failures", "allocations")
-
-
-def lcm_types() -> Any:
-    """The module ``safetrack.lcmtypes`` (the lcm-gen'd Python classes, built with the
-    package); ImportError with a hint when the package was built without the bridge."""
-    try:
-        from . import lcmtypes
-    except ImportError as exc:  # pragma: no cover - depends on the build
-        raise ImportError(
-            "safetrack.lcmtypes is missing: the package was built without the LCM bridge "
-            "(SAFETRACK_BUILD_BRIDGE=OFF or lcm not installed at build time)"
-        ) from exc
-    return lcmtypes
 
 
 def bridge_bits_to_string(bits: int) -> str:
@@ -513,30 +497,11 @@ class Replay:
         return float(max(np.max(x) for x in d))
 
 
-def replay(log: LcmLog, scenario: Any, params: Any = None, robot: str | None = None) -> Replay:
-    """Recompute every control step of the bridge with ``safetrack.Controller`` from the
-    logged motion capture, following the bridge's step (bridge_core.hpp): reset at the first
-    step (t = scenario.t0), then ``advance(t - t_prev)`` -- skipped after a zero-command step
-    -- and ``evaluate(t, pose, reference(t), obstacles at t)``, t = t0 + (utime - utime0) 1e-6,
-    yaw from the quaternion by the bridge's formula, then the wheels' ``command(u, w)``.
-
-    The steps are the control commands and control status messages of the log (by seq: a step
-    stays in the sequence when the logger missed one of its two messages); the pose is the
-    mocap sample with the step's utime, else the status's pose (the same doubles). Covers the
-    configured reference and fixed obstacles with restart = "resume" (tracked or streamed
-    obstacles and a streamed reference are not replayed: ValueError).
-    """
-    from ._core import Controller
-    from ._core import status as core_status
-
-    settings = scenario.extra.get("lcm", {}) if getattr(scenario, "extra", None) else {}
-    if settings.get("tracked_obstacles") or settings.get("reference_source") == "stream" or (
-            settings.get("restart") == "reset"):
-        raise ValueError("replay covers fixed obstacles, the configured reference and "
-                         "restart = \"resume\" only")
+def _replay_index(log: LcmLog, robot: str | None
+                  ) -> tuple[BodyTrack | None, dict[int, int], dict[int, int], dict[int, int]]:
+    """The robot's mocap track and the rows of each utime (mocap) and seq (status, command)."""
     s, cm, mc = log.status, log.commands, log.mocap
-    if s is None or cm is None:
-        raise ValueError("replay needs the status and command channels")
+    assert s is not None and cm is not None
     body: BodyTrack | None = None
     if mc is not None:
         name = robot_body_name(mc, robot)
@@ -551,6 +516,70 @@ def replay(log: LcmLog, scenario: Any, params: Any = None, robot: str | None = N
     cm_control = ((cm.status >> BRIDGE_SHIFT) & BRIDGE_ZERO_COMMAND) == 0
     cmd_row = {int(q): i for i, q in zip(np.flatnonzero(cm_control).tolist(),
                                          cm.seq[cm_control].tolist())}
+    return body, mocap_row, status_row, cmd_row
+
+
+def _replay_pose(s: StatusLog, body: BodyTrack | None, j: int | None,
+                 si: int | None) -> tuple[np.ndarray | None, float]:
+    """A step's pose: the mocap sample (row j) when logged, else the status's pose; and the
+    largest difference between the two (0 when only one is there). None when neither is."""
+    if j is not None and body is not None:
+        pose = np.array([body.position[j, 0], body.position[j, 1], float(body.yaw[j])])
+        if si is None:
+            return pose, 0.0
+        d = pose - s.pose[si]
+        d[2] = math.remainder(float(d[2]), 2 * math.pi)
+        return pose, float(np.max(np.abs(d)))
+    if si is not None:
+        return np.asarray(s.pose[si], dtype=float), 0.0
+    return None, 0.0
+
+
+def _wheel_command(wheels: Any, c: Any, nw: int) -> tuple[float, float, np.ndarray]:
+    """(u, w, wheel speeds) the bridge publishes for command c (body command without wheels)."""
+    if wheels is None:
+        return c.u, c.w, np.zeros(nw)
+    wc = wheels.command(c.u, c.w)
+    return wc.u, wc.w, np.asarray(wc.speeds, dtype=float)[:nw]
+
+
+def _logged_command(cm: CommandLog, ci: int | None, nw: int) -> tuple[float, float, np.ndarray]:
+    """The logged (u, w, wheel speeds) of command row ci, NaN when the log lacks it."""
+    if ci is None:
+        return math.nan, math.nan, np.full(nw, np.nan)
+    return float(cm.u[ci]), float(cm.w[ci]), cm.wheel_speed[ci, :nw]
+
+
+def _check_replayable(scenario: Any) -> None:
+    """ValueError for the bridge settings replay does not cover."""
+    settings = scenario.extra.get("lcm", {}) if getattr(scenario, "extra", None) else {}
+    if settings.get("tracked_obstacles") or settings.get("reference_source") == "stream" or (
+            settings.get("restart") == "reset"):
+        raise ValueError("replay covers fixed obstacles, the configured reference and "
+                         "restart = \"resume\" only")
+
+
+def replay(log: LcmLog, scenario: Any, params: Any = None, robot: str | None = None) -> Replay:
+    """Recompute every control step of the bridge with ``safetrack.Controller`` from the
+    logged motion capture, following the bridge's step (bridge_core.hpp): reset at the first
+    step (t = scenario.t0), then ``advance(t - t_prev)`` -- skipped after a zero-command step
+    -- and ``evaluate(t, pose, reference(t), obstacles at t)``, t = t0 + (utime - utime0) 1e-6,
+    yaw from the quaternion by the bridge's formula, then the wheels' ``command(u, w)``.
+
+    The steps are the control commands and control status messages of the log (by seq: a step
+    stays in the sequence when the logger missed one of its two messages); the pose is the
+    mocap sample with the step's utime, else the status's pose (the same doubles). Covers the
+    configured reference and fixed obstacles with restart = "resume" (tracked or streamed
+    obstacles and a streamed reference are not replayed: ValueError).
+    """
+    from .._core import Controller
+    from .._core import status as core_status
+
+    _check_replayable(scenario)
+    s, cm = log.status, log.commands
+    if s is None or cm is None:
+        raise ValueError("replay needs the status and command channels")
+    body, mocap_row, status_row, cmd_row = _replay_index(log, robot)
     seqs = sorted(set(status_row) | set(cmd_row))
     nw = int(cm.nwheels[next(iter(cmd_row.values()))]) if cmd_row else 0
     ctl = Controller(params if params is not None else scenario.params)
@@ -571,18 +600,11 @@ def replay(log: LcmLog, scenario: Any, params: Any = None, robot: str | None = N
     for q in seqs:
         si, ci = status_row.get(q), cmd_row.get(q)
         utime = int(s.utime[si]) if si is not None else int(cm.utime[ci])
-        j = mocap_row.get(utime)
-        if j is not None and body is not None:
-            pose = np.array([body.position[j, 0], body.position[j, 1], float(body.yaw[j])])
-            if si is not None:
-                d = pose - s.pose[si]
-                d[2] = math.remainder(float(d[2]), 2 * math.pi)
-                pose_diff = max(pose_diff, float(np.max(np.abs(d))))
-        elif si is not None:
-            pose = np.asarray(s.pose[si], dtype=float)
-        else:
+        pose, diff = _replay_pose(s, body, mocap_row.get(utime), si)
+        if pose is None:
             missing_poses += 1  # the step cannot be recomputed: the sequence is broken here
             continue
+        pose_diff = max(pose_diff, diff)
         if utime0 is None:
             utime0 = utime
         t = float(scenario.t0) + (utime - utime0) * 1e-6
@@ -595,24 +617,16 @@ def replay(log: LcmLog, scenario: Any, params: Any = None, robot: str | None = N
         c = ctl.evaluate(t, pose, p_d, v_d, obstacles)
         pending = (int(c.status) & int(core_status.zero_command)) == 0
         t_last = t
-        if wheels is not None:
-            wc = wheels.command(c.u, c.w)
-            u_, w_, sp = wc.u, wc.w, np.asarray(wc.speeds, dtype=float)[:nw]
-        else:
-            u_, w_, sp = c.u, c.w, np.zeros(nw)
+        u_, w_, sp = _wheel_command(wheels, c, nw)
         out_seq.append(q)
         out_t.append(t)
         out_u.append(u_)
         out_w.append(w_)
         out_speeds.append(sp)
-        if ci is not None:
-            lu.append(float(cm.u[ci]))
-            lw.append(float(cm.w[ci]))
-            ls.append(cm.wheel_speed[ci, :nw])
-        else:
-            lu.append(math.nan)
-            lw.append(math.nan)
-            ls.append(np.full(nw, np.nan))
+        logged = _logged_command(cm, ci, nw)
+        lu.append(logged[0])
+        lw.append(logged[1])
+        ls.append(logged[2])
     n = len(out_seq)
     return Replay(
         seq=np.asarray(out_seq, dtype=np.int64), t=np.asarray(out_t), u=np.asarray(out_u),
@@ -641,7 +655,7 @@ def nonfinite_commands(commands: CommandLog) -> int:
 
 def status_bit_counts(status: StatusLog) -> dict[str, int]:
     """How many telemetry rows carry each controller and bridge bit (non-zero counts only)."""
-    from ._core import status as core_status
+    from .._core import status as core_status
 
     out: dict[str, int] = {}
     for bit in range(16):
@@ -656,7 +670,6 @@ def status_bit_counts(status: StatusLog) -> dict[str, int]:
 
 
 def _stats(a: np.ndarray) -> dict[str, float | None]:
-    from .arena import latency_summary
 
     return latency_summary(a)
 
@@ -709,232 +722,3 @@ def log_summary(log: LcmLog) -> dict[str, Any]:
     if lat.size:
         out["logged_latency_us"] = _stats(lat)
     return out
-
-
-# ------------------------------------------------------------------------------- figures ---
-
-
-def _save(fig: Any, path: Path) -> Path:
-    import matplotlib.pyplot as plt
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
-
-
-def _safe_radii(scenario: Any) -> list[float]:
-    return [float(o.radius + o.margin) for o in scenario.obstacles] if scenario is not None else []
-
-
-def _obstacle_label(scenario: Any, k: int) -> str:
-    if scenario is not None and k < len(scenario.obstacle_names) and scenario.obstacle_names[k]:
-        return str(scenario.obstacle_names[k])
-    return f"obstacle {k}"
-
-
-def plot_trajectory(log: LcmLog, path: Path, scenario: Any = None,
-                    robot: str | None = None) -> Path:
-    import matplotlib.pyplot as plt
-    from matplotlib.patches import Circle
-
-    fig, ax = plt.subplots(figsize=(6.5, 6.5))
-    utime, pose, source = robot_track(log, robot)
-    if pose.size:
-        ax.plot(pose[:, 0], pose[:, 1], color="tab:blue", lw=1.4, label=f"robot ({source})")
-        ax.plot(pose[0, 0], pose[0, 1], "o", color="tab:blue", ms=4)
-    s = log.status
-    if source != "status" and s is not None and np.any(s.control) and log.mocap is not None:
-        ax.plot(s.pose[s.control, 0], s.pose[s.control, 1], color="tab:cyan", lw=0.6, ls=":",
-                label="pose used by the bridge")
-    if s is not None and np.any(s.control):
-        ref = s.reference[s.control]
-        ax.plot(ref[:, 0], ref[:, 1], color="k", lw=1.0, ls="--", label="reference")
-    colours = ("tab:red", "tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:olive")
-    drawn: set[str] = set()
-    if scenario is not None:
-        t_end = float(s.t[s.control][-1]) if s is not None and np.any(s.control) else float(
-            scenario.t_final)
-        t_ = np.linspace(float(scenario.t0), t_end, 6)
-        for k, ob in enumerate(scenario.obstacles):
-            col = colours[k % len(colours)]
-            moving = bool(np.any(np.asarray(ob.velocity) != 0))
-            for j, tt in enumerate(t_ if moving else t_[:1]):
-                c = np.asarray(ob.position_at(float(tt)), dtype=float)
-                a = 0.25 if moving and j < len(t_) - 1 else 0.5
-                ax.add_patch(Circle((c[0], c[1]), float(ob.radius), color=col, alpha=a,
-                                    label=_obstacle_label(scenario, k) if j == 0 else None))
-                ax.add_patch(Circle((c[0], c[1]), float(ob.radius + ob.margin), fill=False,
-                                    ls="--", color=col, lw=0.8))
-            name = scenario.obstacle_names[k] if k < len(scenario.obstacle_names) else None
-            if name:
-                drawn.add(str(name))
-    for mc in (log.truth, log.mocap):
-        if mc is None:
-            continue
-        skip = robot_body_name(mc, robot)
-        for j, (name, tr) in enumerate(sorted(mc.bodies.items())):
-            if name in drawn or name == skip:
-                continue
-            ok = tr.valid
-            if np.any(ok):
-                ax.plot(tr.position[ok, 0], tr.position[ok, 1], ".", ms=2,
-                        color=colours[(j + 3) % len(colours)], label=f"body {name}")
-            drawn.add(name)
-    for ob_set in log.obstacle_sets[-1:]:
-        for o in ob_set.obstacles:
-            ax.add_patch(Circle((o.position[0], o.position[1]), o.radius, color="grey", alpha=0.4))
-            ax.add_patch(Circle((o.position[0], o.position[1]), o.radius + o.margin, fill=False,
-                                ls="--", color="grey", lw=0.8))
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_title("Trajectory")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
-    return _save(fig, path)
-
-
-def plot_errors(log: LcmLog, path: Path) -> Path:
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    s = log.status
-    labels = (("e1 [m]", "e_1"), ("e2 [rad]", "e_2"))
-    if s is not None and np.any(s.control):
-        c = s.control
-        t = s.t[c]
-        for i, ax in enumerate(axes):
-            ax.plot(t, s.e[c, i], color="tab:blue", lw=1.2, label=f"${labels[i][1]}$")
-            ax.plot(t, s.upper[c, i], color="tab:red", lw=1.0, label="flexible bounds")
-            ax.plot(t, s.lower[c, i], color="tab:red", lw=1.0)
-            ax.plot(t, s.upper_inflexible[c, i], color="grey", lw=0.8, ls="--",
-                    label="inflexible bounds")
-            ax.plot(t, s.lower_inflexible[c, i], color="grey", lw=0.8, ls="--")
-            ax.set_ylabel(labels[i][0])
-            ax.grid(True, alpha=0.3)
-            ax.legend(loc="upper right", fontsize=8)
-    axes[-1].set_xlabel("controller time t [s]")
-    axes[0].set_title("Tracking errors and their bounds")
-    return _save(fig, path)
-
-
-def plot_h(log: LcmLog, path: Path, scenario: Any = None) -> Path:
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    s = log.status
-    radii = _safe_radii(scenario)
-    if s is not None and np.any(s.control) and s.h.size:
-        c = s.control
-        t = s.t[c]
-        for k in range(s.h.shape[1]):
-            label = _obstacle_label(scenario, k)
-            axes[0].plot(t, s.h[c, k], lw=1.1, label=label)
-            axes[1].plot(t, s.distance[c, k], lw=1.1, label=label)
-            if k < len(radii):
-                axes[1].axhline(radii[k], color=axes[1].lines[-1].get_color(), ls="--", lw=0.8)
-        axes[0].axhline(0.0, color="k", lw=0.8)
-        axes[0].legend(loc="best", fontsize=8)
-    axes[0].set_ylabel("$h_o$ [m$^2$]")
-    axes[0].set_title("CBF h and obstacle distances" + (" (dashed: R_o + rho_o)" if radii else ""))
-    axes[1].set_ylabel("distance [m]")
-    axes[1].set_xlabel("controller time t [s]")
-    for ax in axes:
-        ax.grid(True, alpha=0.3)
-    return _save(fig, path)
-
-
-def _command_time(log: LcmLog) -> tuple[np.ndarray, str]:
-    cm = log.commands
-    assert cm is not None
-    t = controller_time_of(log, cm.utime)
-    if t is not None:
-        started = cm.utime > 0
-        t = np.where(started, t, np.nan)
-        return t, "controller time t [s]"
-    return log.log_time(cm.log_utime), "log time [s]"
-
-
-def plot_wheel_speeds(log: LcmLog, path: Path) -> Path:
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    cm = log.commands
-    xlabel = "t [s]"
-    if cm is not None and len(cm):
-        t, xlabel = _command_time(log)
-        n = cm.wheel_speed.shape[1]
-        names = ("FL", "FR", "RL", "RR") if n == 4 else ("left", "right") if n == 2 else tuple(
-            str(i) for i in range(n))
-        for i in range(n):
-            axes[0].plot(t, cm.wheel_speed[:, i], lw=0.9, label=names[i])
-        axes[0].legend(loc="upper right", fontsize=8, ncol=n)
-        axes[1].plot(t, cm.u, lw=1.0, label="u [m/s]")
-        axes[1].plot(t, cm.w, lw=1.0, label="w [rad/s]")
-        axes[1].legend(loc="upper right", fontsize=8)
-    axes[0].set_ylabel("wheel speed [rad/s]")
-    axes[0].set_title("Wheel commands")
-    axes[1].set_ylabel("body command")
-    axes[1].set_xlabel(xlabel)
-    for ax in axes:
-        ax.grid(True, alpha=0.3)
-    return _save(fig, path)
-
-
-def plot_latency(log: LcmLog, path: Path, extra_us: np.ndarray | None = None,
-                 extra_label: str = "") -> Path:
-    import matplotlib.pyplot as plt
-
-    series: list[tuple[str, np.ndarray]] = []
-    s = log.status
-    if s is not None and len(s):
-        lat = s.latency_us[s.latency_us >= 0].astype(float)
-        if lat.size:
-            series.append(("bridge: pose receipt -> command published", lat))
-    logged = logged_latency_us(log)
-    if logged.size:
-        series.append(("logger: pose -> command", logged))
-    if extra_us is not None and np.asarray(extra_us).size:
-        series.append((extra_label or "extra", np.asarray(extra_us, dtype=float)))
-    fig, axes = plt.subplots(max(1, len(series)), 1, figsize=(8, 2.4 * max(1, len(series))),
-                             squeeze=False)
-    for ax, (label, a) in zip(axes[:, 0], series):
-        a = a[np.isfinite(a)]
-        hi = float(np.percentile(a, 99.9)) if a.size else 1.0
-        bins = np.linspace(0.0, max(hi, 1.0) * 1.05, 60)
-        ax.hist(np.clip(a, 0, bins[-1]), bins=bins, color="tab:blue", alpha=0.8)
-        med, p99 = float(np.median(a)), float(np.percentile(a, 99))
-        ax.axvline(med, color="k", lw=1.0, label=f"median {med:.0f} us")
-        ax.axvline(p99, color="tab:red", lw=1.0, ls="--", label=f"p99 {p99:.0f} us")
-        ax.set_title(f"{label} (n = {a.size})", fontsize=9)
-        ax.legend(loc="upper right", fontsize=8)
-        ax.grid(True, alpha=0.3)
-    axes[-1, 0].set_xlabel("latency [us]")
-    fig.tight_layout()
-    return _save(fig, path)
-
-
-#: File names of the figures of :func:`plot_log`, in order.
-FIGURES: tuple[str, ...] = ("trajectory.png", "errors.png", "h.png", "wheel_speeds.png",
-                            "latency.png")
-
-
-def plot_log(log: LcmLog | PathLike, out_dir: PathLike, scenario: Any = None,
-             robot: str | None = None, extra_latency_us: np.ndarray | None = None,
-             extra_latency_label: str = "") -> list[Path]:
-    """Write the figures of :data:`FIGURES` into out_dir; returns their paths. ``scenario``
-    (optional) draws the obstacles and their safe radii; ``robot`` is the robot's body name."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    data = log if isinstance(log, LcmLog) else read_log(log)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    return [
-        plot_trajectory(data, out / FIGURES[0], scenario, robot),
-        plot_errors(data, out / FIGURES[1]),
-        plot_h(data, out / FIGURES[2], scenario),
-        plot_wheel_speeds(data, out / FIGURES[3]),
-        plot_latency(data, out / FIGURES[4], extra_latency_us, extra_latency_label),
-    ]

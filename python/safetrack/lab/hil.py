@@ -2,13 +2,13 @@
 
 :func:`run_hil` starts three real processes on one isolated loopback LCM URL (a free udpm port,
 ``ttl=0``, unless one is given): ``lcm-logger`` (the ELF of the lcm wheel), ``safetrack-bridge``
-configured by the scenario file, and the arena (``python -m safetrack.cli_lcm arena``). It waits
+configured by the scenario file, and the arena (``python -m safetrack.cli.lab arena``). It waits
 for the bridge's first (waiting) command, runs the arena to the end of the scenario, stops the
 bridge with SIGTERM (it publishes a final zero command and exits 0) and the logger with SIGINT,
 then reads the log and writes into the output directory:
 
 - ``hil.lcm`` (the log), ``bridge.log``, ``arena.log``, ``logger.log`` (stderr), ``arena.json``;
-- the figures of :func:`safetrack.lcmlog.plot_log` (trajectory, errors with their bounds, h,
+- the figures of :func:`safetrack.plotting.log.plot_log` (trajectory, errors with their bounds, h,
   wheel speeds, latency histogram);
 - ``summary.json`` (see :func:`summarise`), also printed.
 
@@ -35,9 +35,12 @@ from typing import IO, Any
 
 import numpy as np
 
+from ..jsonio import write_json
+from ..plotting.log import plot_log
+from ..scenarios import Scenario, load_scenario
 from . import lcmlog
-from .arena import latency_summary, lcm_channels, robot_body, write_json
-from .scenarios import Scenario, load_scenario
+from .arena import lcm_channels, robot_body
+from .shared import latency_summary
 
 #: The multicast group of LCM's default URL; the port makes a run's URL unique.
 DEFAULT_GROUP = "239.255.76.67"
@@ -241,7 +244,7 @@ def default_preset(scenario: Scenario) -> str | None:
 
 
 def arena_argv(cfg: Path, url: str, o: HilOptions, stats: Path, duration: float) -> list[str]:
-    argv = [sys.executable, "-m", "safetrack.cli_lcm", "arena", "--scenario", str(cfg),
+    argv = [sys.executable, "-m", "safetrack.cli.lab", "arena", "--scenario", str(cfg),
             "--lcm-url", url, "--stats", str(stats), "--duration", repr(duration),
             "--rate", repr(o.rate_hz)]
     for flag, value in (("--position-noise", o.position_noise), ("--yaw-noise", o.yaw_noise),
@@ -447,7 +450,7 @@ def summarise(scenario: Scenario, out: Path, log_path: Path | None, stats_path: 
     commands and those of a Python Controller (``params``) replayed on the logged poses."""
     import json
 
-    from ._core import status as core_status
+    from .._core import status as core_status
 
     stats: dict[str, Any] = {}
     if stats_path.is_file():
@@ -538,7 +541,7 @@ def summarise(scenario: Scenario, out: Path, log_path: Path | None, stats_path: 
     summary["nonfinite_commands"] = (lcmlog.nonfinite_commands(log.commands)
                                      if log.commands is not None else 0)
     if plots:
-        figures = lcmlog.plot_log(log, out, scenario, robot_body(scenario))
+        figures = plot_log(log, out, scenario, robot_body(scenario))
         summary["figures"] = [str(p) for p in figures]
     summary["completed"] = not failure
     return summary

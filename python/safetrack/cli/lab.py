@@ -2,7 +2,7 @@
 
 ``register(subparsers)`` adds them to the ``safetrack`` argparse CLI; each subparser sets
 ``func`` (``args.func(args)`` returns the exit code) and :data:`COMMANDS` maps the command names
-to the same functions. ``python -m safetrack.cli_lcm COMMAND ...`` runs them stand-alone.
+to the same functions. ``python -m safetrack.cli.lab COMMAND ...`` runs them stand-alone.
 
 Exit codes: 0 for a run that was carried out (``hil`` also when the run did not complete: that is
 a result, see summary.json; ``arena`` also when stopped by SIGINT / SIGTERM, its stats say so),
@@ -135,8 +135,8 @@ def register(subparsers: Any) -> None:
 
 
 def cmd_arena(args: argparse.Namespace) -> int:
-    from .arena import ArenaOptions, run_arena
-    from .scenarios import load_scenario
+    from ..lab.arena import ArenaOptions, run_arena
+    from ..scenarios import load_scenario
 
     sc = load_scenario(args.scenario)
     opts = ArenaOptions(
@@ -153,7 +153,7 @@ def cmd_arena(args: argparse.Namespace) -> int:
 
 
 def cmd_hil(args: argparse.Namespace) -> int:
-    from .hil import HilError, HilOptions, run_hil
+    from ..lab.hil import HilError, HilOptions, run_hil
 
     opts = HilOptions(
         scenario=args.scenario, out=args.out, duration=args.duration, lcm_url=args.lcm_url,
@@ -175,9 +175,11 @@ def cmd_hil(args: argparse.Namespace) -> int:
 
 
 def cmd_plot_log(args: argparse.Namespace) -> int:
-    from . import lcmlog
-    from .arena import robot_body, write_json
-    from .scenarios import load_scenario
+    from ..jsonio import write_json
+    from ..lab import lcmlog
+    from ..lab.arena import robot_body
+    from ..plotting.log import plot_log
+    from ..scenarios import load_scenario
 
     channels: dict[str, str] = {}
     for item in args.channel:
@@ -193,7 +195,7 @@ def cmd_plot_log(args: argparse.Namespace) -> int:
     except (OSError, ValueError) as exc:
         raise ValueError(f"{args.log}: cannot read the log: {exc}") from None
     out = args.out if args.out is not None else args.log.with_name(args.log.stem + "-plots")
-    figures = lcmlog.plot_log(log, out, sc, robot)
+    figures = plot_log(log, out, sc, robot)
     summary = lcmlog.log_summary(log)
     summary["figures"] = [str(f) for f in figures]
     write_json(Path(out) / "log_summary.json", summary)
@@ -227,7 +229,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m safetrack.cli_lcm COMMAND ...``; returns the exit code."""
+    """``python -m safetrack.cli.lab COMMAND ...``; returns the exit code."""
     parser = build_parser()
     try:
         args = parser.parse_args(None if argv is None else list(argv))

@@ -18,20 +18,18 @@ import pytest
 from safetrack import status
 from safetrack.cli import main
 from safetrack.metrics import METRIC_KEYS
-from safetrack.paper.reproduce import (
+from safetrack.paper.progress import ProgressBar
+from safetrack.paper.runs import (
     CSV_COLUMNS,
     METHODS,
-    ProgressBar,
     Run,
     _segments,
     execute,
-    fit_e1_decay,
     grid_rows,
     objectives,
-    paper_dt_scan,
     recovery_threshold,
-    sensitivity_cases,
 )
+from safetrack.paper.studies import fit_e1_decay, paper_dt_scan, sensitivity_cases
 from safetrack.scenarios import Scenario, closest_approaches, load_scenario
 
 FIGURES = ("fig1_trajectory", "fig2_errors", "fig3_eta", "fig4_distances", "fig5_cbf")

@@ -251,7 +251,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     rep = reproduce(cfg)
     print(f"{'preset':<8} {'model':<11} {'method':<10} {'outcome':<44} {'min clearance [m]':<26}"
           " objectives")
-    from ..paper.reproduce import objectives
+    from ..paper.runs import objectives
 
     for r in rep.runs:
         if r["completed"]:

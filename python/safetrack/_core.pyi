@@ -35,6 +35,8 @@ __all__: list[str] = [
     "PerformanceParams",
     "ResetReport",
     "SampledTrajectory",
+    "SensorModel",
+    "SensorParams",
     "SimulationResult",
     "Sinusoid",
     "SurgeLaw",
@@ -2019,7 +2021,7 @@ class SensorParams:
     Seeded pose sensor of simulate() (sensing.hpp): per control step the true pose plus N(0, position_std^2) on x and y and N(0, heading_std^2) on phi, delivered delay_steps steps late; a delivered frame is lost with probability drop_probability and the controller keeps the last pose it received. Deterministic per seed (xoshiro256**).
     """
 
-    __hash__: typing.ClassVar[None] = None
+    __hash__: typing.ClassVar[None]  # type: ignore[assignment]
     def __copy__(self) -> SensorParams: ...
     def __deepcopy__(self, memo: dict) -> SensorParams: ...
     def __eq__(self, other: typing.Any) -> bool:
@@ -2119,31 +2121,6 @@ class SimulationResult:
         Every recorded signal as a dict name -> ndarray (read-only views).
         """
     @property
-    def e1_measured(self) -> numpy.typing.NDArray[numpy.float64]:
-        """
-        e1 the controller saw [m], ndarray float64 (rows,)
-        """
-    @property
-    def e2_measured(self) -> numpy.typing.NDArray[numpy.float64]:
-        """
-        e2 the controller saw [rad], ndarray float64 (rows,)
-        """
-    @property
-    def phi_measured(self) -> numpy.typing.NDArray[numpy.float64]:
-        """
-        heading the controller saw [rad], ndarray float64 (rows,)
-        """
-    @property
-    def x_measured(self) -> numpy.typing.NDArray[numpy.float64]:
-        """
-        x the controller saw [m] (sensing), ndarray float64 (rows,)
-        """
-    @property
-    def y_measured(self) -> numpy.typing.NDArray[numpy.float64]:
-        """
-        y the controller saw [m] (sensing), ndarray float64 (rows,)
-        """
-    @property
     def active(self) -> numpy.typing.NDArray[numpy.bool]:
         """
         CBF row binding at the applied w, ndarray bool (rows, n_obstacles)
@@ -2184,6 +2161,11 @@ class SimulationResult:
         inflexible lower bound -e_1l [m], eq. (3), ndarray float64 (rows,)
         """
     @property
+    def e1_measured(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        e1 the controller saw [m], ndarray float64 (rows,)
+        """
+    @property
     def e1_upper(self) -> numpy.typing.NDArray[numpy.float64]:
         """
         flexible upper bound ebar_1r [m], eq. (4), ndarray float64 (rows,)
@@ -2207,6 +2189,11 @@ class SimulationResult:
     def e2_lower_inflexible(self) -> numpy.typing.NDArray[numpy.float64]:
         """
         inflexible lower bound -e_2l [rad], eq. (3), ndarray float64 (rows,)
+        """
+    @property
+    def e2_measured(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        e2 the controller saw [rad], ndarray float64 (rows,)
         """
     @property
     def e2_upper(self) -> numpy.typing.NDArray[numpy.float64]:
@@ -2274,6 +2261,11 @@ class SimulationResult:
         desired heading [rad], ndarray float64 (rows,)
         """
     @property
+    def phi_measured(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        heading the controller saw [rad], ndarray float64 (rows,)
+        """
+    @property
     def reset_report(self) -> ResetReport:
         """
         what Controller.reset() found at t0
@@ -2334,9 +2326,19 @@ class SimulationResult:
         x [m], ndarray float64 (rows,)
         """
     @property
+    def x_measured(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        x the controller saw [m] (sensing), ndarray float64 (rows,)
+        """
+    @property
     def y(self) -> numpy.typing.NDArray[numpy.float64]:
         """
         y [m], ndarray float64 (rows,)
+        """
+    @property
+    def y_measured(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        y the controller saw [m] (sensing), ndarray float64 (rows,)
         """
     @property
     def zeta_1(self) -> numpy.typing.NDArray[numpy.float64]:

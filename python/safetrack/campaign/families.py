@@ -215,6 +215,30 @@ def _check_value(source: str, path: str, v: Any, *, low: float = -math.inf,
         num(v, path)
 
 
+def _check_reference(ref: Mapping[str, Any], source: str, prefix: str) -> None:
+    types = ref["type"] if isinstance(ref["type"], list) else [ref["type"]]
+    if not types:
+        _fail(source, prefix + "reference.type", "expected a type or a non-empty array")
+    for ty in types:
+        if ty not in REFERENCE_TYPES:
+            _fail(source, prefix + "reference.type",
+                  f"{ty!r} is unknown; allowed: {', '.join(REFERENCE_TYPES)}")
+        table = ref.get(ty)
+        p = f"{prefix}reference.{ty}"
+        if not isinstance(table, dict):
+            _fail(source, p, f"missing table [reference.{ty}] for type {ty!r}")
+        for key in table:
+            if key not in REFERENCE_TYPES[ty]:
+                _fail(source, f"{p}.{key}",
+                      f"unknown key; allowed: {', '.join(REFERENCE_TYPES[ty])}")
+        for key in REFERENCE_TYPES[ty]:
+            if key not in table:
+                _fail(source, f"{p}.{key}", "missing required key")
+            positive = key in ("vx", "speed", "radius", "a", "omega")
+            _check_value(source, f"{p}.{key}", table[key], low=0.0 if positive else -math.inf,
+                         low_open=positive)
+
+
 def _check_tables(doc: Mapping[str, Any], source: str, prefix: str) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for table, (required, optional) in _TABLES.items():
@@ -241,29 +265,7 @@ def _check_tables(doc: Mapping[str, Any], source: str, prefix: str) -> dict[str,
               f"{fam['scale']!r} is unknown; allowed: {', '.join(SCALES)}")
     _check_value(source, prefix + "family.dt", fam["dt"], low=0.0, low_open=True)
     _check_value(source, prefix + "family.duration", fam["duration"], low=0.0, low_open=True)
-    ref = out["reference"]
-    types = ref["type"] if isinstance(ref["type"], list) else [ref["type"]]
-    if not types:
-        _fail(source, prefix + "reference.type", "expected a type or a non-empty array")
-    for k, ty in enumerate(types):
-        if ty not in REFERENCE_TYPES:
-            _fail(source, prefix + "reference.type",
-                  f"{ty!r} is unknown; allowed: {', '.join(REFERENCE_TYPES)}")
-        table = ref.get(ty)
-        p = f"{prefix}reference.{ty}"
-        if not isinstance(table, dict):
-            _fail(source, p, f"missing table [reference.{ty}] for type {ty!r}")
-        for key in table:
-            if key not in REFERENCE_TYPES[ty]:
-                _fail(source, f"{p}.{key}",
-                      f"unknown key; allowed: {', '.join(REFERENCE_TYPES[ty])}")
-        for key in REFERENCE_TYPES[ty]:
-            if key not in table:
-                _fail(source, f"{p}.{key}", "missing required key")
-            positive = key in ("vx", "speed", "radius", "a", "omega")
-            _check_value(source, f"{p}.{key}", table[key], low=0.0 if positive else -math.inf,
-                         low_open=positive)
-        del k
+    _check_reference(out["reference"], source, prefix)
     obs = out["obstacles"]
     _check_value(source, prefix + "obstacles.count", obs["count"], low=0.0, integer=True)
     _check_value(source, prefix + "obstacles.radius", obs["radius"], low=0.0, low_open=True)
@@ -489,6 +491,83 @@ def _min_linear_distance(dp: np.ndarray, dv: np.ndarray, t_end: float) -> float:
     return float(np.hypot(*(dp + dv * t)))
 
 
+def _sample_start(rng: np.random.Generator, st: Mapping[str, Any], p0: np.ndarray,
+                  ref_heading: float) -> tuple[float, float, float, float, float, float]:
+    """(x0, y0, phi0, distance, bearing, e2(0)) of a start pose."""
+    dist = _draw(rng, st["distance"])
+    bearing = _draw(rng, st["bearing"])
+    ang = ref_heading + bearing
+    x0, y0 = p0[0] + dist * math.cos(ang), p0[1] + dist * math.sin(ang)
+    phi_d0 = math.atan2(p0[1] - y0, p0[0] - x0)
+    if "heading" in st:
+        phi0 = float(rng.uniform(-math.pi, math.pi))
+        e2 = math.remainder(phi_d0 - phi0, _TWO_PI)
+    else:
+        e2 = _draw(rng, st["heading_error"]) * (1.0 if rng.random() < 0.5 else -1.0)
+        phi0 = math.remainder(phi_d0 - e2, _TWO_PI)
+    return float(x0), float(y0), float(phi0), dist, bearing, float(e2)
+
+
+@dataclass
+class _Path:
+    kind: str
+    args: Mapping[str, Any]
+    times: np.ndarray
+    points: np.ndarray
+    duration: float
+
+
+def _closest_approach(path: _Path, c0: np.ndarray, v: np.ndarray) -> float:
+    """min over the run of |p_d(t) - (c0 + v t)| (exact for a line, on the grid otherwise)."""
+    if path.kind == "line":
+        p = path.points
+        return _min_linear_distance(p[0] - c0, (p[1] - p[0]) / path.duration - v,
+                                    path.duration)
+    centres = c0 + np.outer(path.times, v)
+    return float(np.hypot(*(path.points - centres).T).min())
+
+
+def _place_obstacles(rng: np.random.Generator, obs_t: Mapping[str, Any], path: _Path,
+                     start: np.ndarray, window: tuple[float, float]
+                     ) -> tuple[list[ObstacleSpec], list[float]] | None:
+    """The obstacles of one layout (None when one cannot be placed in its tries)."""
+    a_lo, a_hi = float(obs_t["approach"][0]), float(obs_t["approach"][1])
+    count = int(_draw(rng, obs_t["count"], integer=True))
+    placed: list[ObstacleSpec] = []
+    approaches: list[float] = []
+    for _k in range(count):
+        for _try in range(_MAX_OBSTACLE_TRIES):
+            ob, _ = _draw_obstacle(rng, obs_t, path.kind, path.args, *window, a_lo, a_hi)
+            c0, v = np.array(ob.position), np.array(ob.velocity)
+            frac = _closest_approach(path, c0, v) / ob.safe_radius
+            if not (a_lo <= frac <= a_hi):
+                continue
+            if _min_linear_distance(start - c0, -v, 0.0) <= ob.safe_radius:
+                continue
+            if any(_min_linear_distance(c0 - np.array(q.position), v - np.array(q.velocity),
+                                        path.duration) <= ob.safe_radius + q.safe_radius
+                   for q in placed):
+                continue
+            placed.append(ob)
+            approaches.append(frac)
+            break
+        else:
+            return None
+    return placed, approaches
+
+
+def _sample_sensing(rng: np.random.Generator, sen: Mapping[str, Any],
+                    dt: float) -> dict[str, float]:
+    delay = _draw(rng, sen["delay"])
+    return {
+        "position_std": _draw(rng, sen["position_std"]),
+        "heading_std": _draw(rng, sen["heading_std"]),
+        "delay_steps": int(round(delay / dt)),
+        "drop_probability": _draw(rng, sen["drop_probability"]),
+        "seed": int(rng.integers(0, 2**63)),
+    }
+
+
 def sample_run(family: Family, seed: int, index: int) -> RunSpec:
     """Run ``index`` of ``family`` for campaign ``seed`` (deterministic; see module doc).
 
@@ -499,92 +578,36 @@ def sample_run(family: Family, seed: int, index: int) -> RunSpec:
     r_ref, r_obs, r_start, r_time = (np.random.default_rng(s) for s in ss.spawn(4))
     sensor_rng = np.random.default_rng(run_seed_sequence(seed, family.label, index))
     tb = family.tables
-    fam, obs_t, st = tb["family"], tb["obstacles"], tb["start"]
+    fam, obs_t = tb["family"], tb["obstacles"]
     dt = _draw(r_time, fam["dt"])
     duration = _draw(r_time, fam["duration"])
     kind, args = _sample_reference(r_ref, tb["reference"])
     n_grid = 2 if kind == "line" else max(2, int(round(duration / 0.05)) + 1)
     times = np.linspace(0.0, duration, n_grid)
-    path, vel = _reference_path(kind, args, times)
-
-    p0, v0 = path[0], vel[0]
+    points, vel = _reference_path(kind, args, times)
+    path = _Path(kind, args, times, points, duration)
+    v0 = vel[0]
     ref_heading = math.atan2(v0[1], v0[0]) if np.hypot(*v0) > 0 else 0.0
-    lo_w, hi_w = float(obs_t["window"][0]), duration - float(obs_t["window"][1])
-    if hi_w <= lo_w:
+    window = (float(obs_t["window"][0]), duration - float(obs_t["window"][1]))
+    if window[1] <= window[0]:
         raise FamilyError(
             f"{family.source}: obstacles.window {obs_t['window']!r} leaves no time for an "
             f"obstacle in a run of {duration:g} s")
-    a_lo, a_hi = float(obs_t["approach"][0]), float(obs_t["approach"][1])
-
     for _attempt in range(_MAX_LAYOUT_TRIES):
-        # start pose
-        dist = _draw(r_start, st["distance"])
-        bearing = _draw(r_start, st["bearing"])
-        ang = ref_heading + bearing
-        x0, y0 = p0[0] + dist * math.cos(ang), p0[1] + dist * math.sin(ang)
-        phi_d0 = math.atan2(p0[1] - y0, p0[0] - x0)
-        if "heading" in st:
-            phi0 = float(r_start.uniform(-math.pi, math.pi))
-            e2 = math.remainder(phi_d0 - phi0, _TWO_PI)
-        else:
-            e2 = _draw(r_start, st["heading_error"]) * (1.0 if r_start.random() < 0.5 else -1.0)
-            phi0 = math.remainder(phi_d0 - e2, _TWO_PI)
-        start = np.array([x0, y0])
-
-        count = int(_draw(r_obs, obs_t["count"], integer=True))
-        placed: list[ObstacleSpec] = []
-        approaches: list[float] = []
-        ok = True
-        for _k in range(count):
-            for _try in range(_MAX_OBSTACLE_TRIES):
-                cand = _draw_obstacle(r_obs, obs_t, kind, args, lo_w, hi_w, a_lo, a_hi)
-                ob, _ = cand
-                c0, v = np.array(ob.position), np.array(ob.velocity)
-                # closest approach of the reference to the moving centre, over the run
-                centres = c0 + np.outer(times, v)
-                d = np.hypot(*(path - centres).T)
-                if kind == "line":  # exact for a line against a linearly moving centre
-                    dmin = _min_linear_distance(path[0] - c0,
-                                                (path[1] - path[0]) / duration - v, duration)
-                else:
-                    dmin = float(d.min())
-                frac = dmin / ob.safe_radius
-                if not (a_lo <= frac <= a_hi):
-                    continue
-                if _min_linear_distance(start - c0, -v, 0.0) <= ob.safe_radius:
-                    continue
-                if any(_min_linear_distance(c0 - np.array(q.position),
-                                            v - np.array(q.velocity), duration)
-                       <= ob.safe_radius + q.safe_radius for q in placed):
-                    continue
-                placed.append(ob)
-                approaches.append(frac)
-                break
-            else:
-                ok = False
-                break
-        if ok:
+        x0, y0, phi0, dist, bearing, e2 = _sample_start(r_start, tb["start"], points[0],
+                                                        ref_heading)
+        layout = _place_obstacles(r_obs, obs_t, path, np.array([x0, y0]), window)
+        if layout is not None:
             break
     else:
         raise FamilyError(
             f"{family.source}: family {family.label!r}: could not place the obstacles of run "
             f"{index} in {_MAX_LAYOUT_TRIES} layouts (too many or too large for the path?)")
-
-    sen = tb["sensing"]
-    delay = _draw(sensor_rng, sen["delay"])
-    sensing = {
-        "position_std": _draw(sensor_rng, sen["position_std"]),
-        "heading_std": _draw(sensor_rng, sen["heading_std"]),
-        "delay_steps": int(round(delay / dt)),
-        "drop_probability": _draw(sensor_rng, sen["drop_probability"]),
-        "seed": int(sensor_rng.integers(0, 2**63)),
-    }
     return RunSpec(
         family=family.label, seed=int(seed), index=int(index), scale=family.scale, dt=dt,
-        duration=duration, reference_type=kind, reference_args=args, obstacles=placed,
-        initial_pose=(float(x0), float(y0), float(phi0)), start_distance=dist,
-        start_bearing=bearing, start_e2=float(e2), sensing=sensing,
-        closest_approach=approaches,
+        duration=duration, reference_type=kind, reference_args=args, obstacles=layout[0],
+        initial_pose=(x0, y0, phi0), start_distance=dist, start_bearing=bearing, start_e2=e2,
+        sensing=_sample_sensing(sensor_rng, tb["sensing"], dt), closest_approach=layout[1],
     )
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import enum
 
 from . import _core
+from . import results as _results
 from ._core import (
     AuxiliaryGains,
     CbfRow,
@@ -66,6 +67,8 @@ from .scenarios import Scenario, ScenarioError, list_scenarios, load_scenario
 
 __version__: str = _core.__version__
 
+_results.attach(SimulationResult)  # result.to_dataframe(), .columns(), .metrics(), .plot()
+
 
 def __getattr__(name: str) -> object:
     # The continuous-time model imports scipy: loaded on first use only.
@@ -73,6 +76,10 @@ def __getattr__(name: str) -> object:
         from . import continuous
 
         return getattr(continuous, name)
+    if name == "plotting":  # matplotlib is imported only when plotting is used
+        import importlib
+
+        return importlib.import_module(".plotting", __name__)
     raise AttributeError(f"module 'safetrack' has no attribute {name!r}")
 
 
@@ -148,6 +155,7 @@ __all__ = [
     "list_scenarios",
     "load_scenario",
     "performance_rho",
+    "plotting",
     "phi_d_dot",
     "proximity_tau",
     "reference_radial_speed",
@@ -159,3 +167,7 @@ __all__ = [
     "unicycle_derivative",
     "wrap_angle",
 ]
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

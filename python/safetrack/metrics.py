@@ -99,8 +99,17 @@ def _per_obstacle(result: Any, name: str) -> np.ndarray:
     return a
 
 
-def run_metrics(result: Any, scenario: Scenario) -> dict[str, Any]:
+def run_metrics(
+    result: Any,
+    scenario: Scenario | None = None,
+    *,
+    safe_radii: Any = None,
+    t0: float | None = None,
+) -> dict[str, Any]:
     """Metrics of one ``SimulationResult`` of ``scenario`` (see :data:`METRIC_KEYS`).
+
+    Without ``scenario``, the safe radii R_o + rho_o come from ``safe_radii`` or from the
+    obstacles the result carries (``result.obstacles``), and t0 from ``t0`` or the first row.
 
     - ``failure``: None when completed, else ``{"time", "kind"}`` with the status bits of the
       stopping step as names (``status.to_string``).
@@ -111,12 +120,25 @@ def run_metrics(result: Any, scenario: Scenario) -> dict[str, Any]:
     - ``nonfinite``: any NaN or inf in the recorded x, y, phi, u, w.
     """
     n_obs = int(result.n_obstacles)
-    if n_obs != len(scenario.obstacles):
-        raise ValueError(
-            f"result has {n_obs} obstacles but scenario {scenario.name!r} has "
-            f"{len(scenario.obstacles)}"
-        )
     t = np.asarray(result.t, dtype=float)
+    if scenario is not None:
+        if n_obs != len(scenario.obstacles):
+            raise ValueError(
+                f"result has {n_obs} obstacles but scenario {scenario.name!r} has "
+                f"{len(scenario.obstacles)}"
+            )
+        safe_radii = scenario.safe_radii()
+        t0 = scenario.t0
+    elif safe_radii is None:
+        carried = getattr(result, "obstacles", None)
+        if carried is None and n_obs:
+            raise ValueError("run_metrics needs scenario= or safe_radii= (R_o + rho_o of each "
+                             "obstacle): this result does not carry its obstacles")
+        safe_radii = [float(o.radius + o.margin) for o in (carried or [])]
+    if len(safe_radii) != n_obs:
+        raise ValueError(f"safe_radii has {len(safe_radii)} entries; expected {n_obs}")
+    if t0 is None:
+        t0 = float(t[0]) if t.size else 0.0
     status = np.asarray(result.status, dtype=np.uint32)
     u = np.asarray(result.u, dtype=float)
     w = np.asarray(result.w, dtype=float)
@@ -133,12 +155,12 @@ def run_metrics(result: Any, scenario: Scenario) -> dict[str, Any]:
 
     h = _per_obstacle(result, "h")
     distance = _per_obstacle(result, "distance")
-    safe = np.asarray(scenario.safe_radii(), dtype=float)
+    safe = np.asarray(safe_radii, dtype=float)
     clearance = distance - safe[None, :] if n_obs else distance
     min_h = [_nanmin(h[:, k]) for k in range(n_obs)]
     min_clearance = [_nanmin(clearance[:, k]) for k in range(n_obs)]
 
-    late = t >= scenario.t0 + 5.0
+    late = t >= t0 + 5.0
     eta = np.concatenate(
         [np.asarray(getattr(result, n), dtype=float) for n in ("eta_1r", "eta_1l", "eta_2r",
                                                                "eta_2l")]
@@ -167,5 +189,5 @@ def run_metrics(result: Any, scenario: Scenario) -> dict[str, Any]:
         "nonfinite": nonfinite,
         "min_eta": _nanmin(eta),
         "steps": int(result.steps),
-        "t_end": json_float(t[-1]) if t.size else json_float(scenario.t0),
+        "t_end": json_float(t[-1]) if t.size else json_float(t0),
     }

@@ -228,14 +228,20 @@ def load_scenario(name_or_path: str | os.PathLike[str]) -> Scenario:
         raise ScenarioError(
             f"scenario must be a name or a path, got {type(name_or_path).__name__}"
         )
+    entry = scenario_path(name_or_path)
+    return _parse_text(entry.read_text(encoding="utf-8"), entry)
+
+
+def scenario_path(name: str) -> Path:
+    """Path of the shipped scenario file ``name`` (to read, copy and edit); ScenarioError for
+    an unknown name."""
     shipped = list_scenarios()
-    if name_or_path not in shipped:
+    if name not in shipped:
         raise ScenarioError(
-            f"scenario = {name_or_path!r} is unknown; shipped: {', '.join(shipped)}"
-            f"{_did_you_mean(name_or_path, shipped)} (or give the path of a .toml file)"
+            f"scenario = {name!r} is unknown; shipped: {', '.join(shipped)}"
+            f"{_did_you_mean(name, shipped)} (or give the path of a .toml file)"
         )
-    entry = _data_dir().joinpath(f"{name_or_path}.toml")
-    return _parse_text(entry.read_text(encoding="utf-8"), Path(str(entry)))
+    return Path(str(_data_dir().joinpath(f"{name}.toml")))
 
 
 def get_scenario(

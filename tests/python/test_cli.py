@@ -190,13 +190,14 @@ def paper_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[int, Path, str]
 
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
-        rc = main(["simulate", "--out", str(out), "--t-final", "60"])
+        rc = main(["simulate", "--preset", "paper", "--out", str(out), "--t-final", "60"])
     return rc, out, buf.getvalue()
 
 
 def test_simulate_writes_every_file(paper_run: tuple[int, Path, str]) -> None:
     rc, out, stdout = paper_run
-    assert rc == 0
+    assert rc == 1  # the paper preset stops at 53.4 s: a failed run exits 1
+    assert stdout.rstrip().splitlines()[-1].startswith("run failed: the controller stopped at")
     for name in (*PLOTS, "metrics.json", "timeseries-proposed.csv"):
         f = out / name
         assert f.is_file(), name
@@ -289,3 +290,59 @@ def test_python_dash_m(tmp_path: Path) -> None:
                           capture_output=True, text=True, check=False, cwd=tmp_path)
     assert proc.returncode == 2
     assert "--dt" in proc.stderr
+
+
+def test_simulate_default_preset_completes_and_exits_0(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from safetrack.scenarios import DEFAULT_PRESET, scenario_path
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["simulate", "--scenario", "experiment", "--no-plots"]) == 0
+    out = tmp_path / "out" / "simulate" / f"experiment-{DEFAULT_PRESET}"  # not reproduce's out/
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["preset"] == DEFAULT_PRESET and doc["runs"][0]["completed"] is True
+    # The same scenario given as a FILE (positional).
+    capsys.readouterr()
+    assert main(["simulate", str(scenario_path("experiment")), "--no-plots",
+                 "--out", str(tmp_path / "f")]) == 0
+    assert json.loads((tmp_path / "f" / "metrics.json").read_text())["runs"][0]["completed"]
+
+
+def test_bad_paths_give_one_line_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    a_file = tmp_path / "a_file"
+    a_file.write_text("x")
+    for argv in (["simulate", "--out", str(a_file), "--t-final", "1"],
+                 ["simulate", "--out", str(a_file / "sub"), "--t-final", "1"],
+                 ["reproduce", "--out", str(a_file), "--no-progress"],
+                 ["simulate", str(tmp_path / "missing.toml")],
+                 ["simulate", "--preset", "nope", "--t-final", "1"]):
+        capsys.readouterr()
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert err.startswith("error: ") and err.count("\n") == 1, (argv, err)
+        assert "Traceback" not in err
+
+
+def test_slow_dt_warns(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    main(["simulate", "--scenario", "experiment", "--dt", "0.2", "--t-final", "1",
+          "--no-plots", "--out", str(tmp_path)])
+    assert "warning: dt = 0.2 s is a slow control loop" in capsys.readouterr().err
+
+
+def test_scenario_path(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["scenario-path", "paper"]) == 0
+    path = Path(capsys.readouterr().out.strip())
+    assert path.name == "paper.toml" and path.is_file()
+    assert main(["scenario-path", "papr"]) == 2
+    assert "did you mean 'paper'" in capsys.readouterr().err
+
+
+def test_plot_log_on_a_file_that_is_not_a_log(tmp_path: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    bogus = tmp_path / "notes.txt"
+    bogus.write_text("this is not an LCM log\n" * 50)
+    assert main(["plot-log", str(bogus), "--out", str(tmp_path / "plots")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "not an LCM log" in err
+    assert not (tmp_path / "plots").exists()

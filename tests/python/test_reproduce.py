@@ -267,8 +267,13 @@ def test_sensitivity_cases(scenario: Scenario) -> None:
     assert scenario.obstacles[0].radius == 1.5  # the original is untouched
 
 
+class _Tty(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
 def test_progress_bar() -> None:
-    buf = io.StringIO()
+    buf = _Tty()
     bar = ProgressBar(4, stream=buf, min_interval=0.0)
     bar.start("first")
     bar.update(0.5)
@@ -276,6 +281,14 @@ def test_progress_bar() -> None:
     bar.close()
     text = buf.getvalue()
     assert "\r[" in text and "first" in text and text.endswith("\n")
+    # Not a terminal (a log file): whole lines, never a carriage return.
+    log = io.StringIO()
+    bar = ProgressBar(4, stream=log)
+    bar.start("first")
+    bar.finish_item()
+    bar.close()
+    lines = log.getvalue().splitlines()
+    assert "\r" not in log.getvalue() and lines[0].startswith("[") and "done" in lines[-1]
     quiet = io.StringIO()
     bar = ProgressBar(4, stream=quiet, enabled=False)
     bar.start("x")
@@ -460,4 +473,4 @@ def _reject(value: str) -> float:
 
 def test_progress_bar_on_stderr(cli_run: tuple[int, Path, str, str]) -> None:
     _, _, _, stderr = cli_run
-    assert "\r[" in stderr and "done" in stderr
+    assert "\r" not in stderr and "done" in stderr  # stderr is not a terminal here

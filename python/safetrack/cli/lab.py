@@ -194,6 +194,8 @@ def cmd_plot_log(args: argparse.Namespace) -> int:
         log = lcmlog.read_log(args.log, channels)
     except (OSError, ValueError) as exc:
         raise ValueError(f"{args.log}: cannot read the log: {exc}") from None
+    if log.events == 0:
+        raise ValueError(f"{args.log}: not an LCM log, or an empty one (0 events read)")
     out = args.out if args.out is not None else args.log.with_name(args.log.stem + "-plots")
     figures = plot_log(log, out, sc, robot)
     summary = lcmlog.log_summary(log)

@@ -1,7 +1,8 @@
 """Command-line interface: ``safetrack simulate`` runs a scenario and writes figures and metrics.
 
-Exit codes: 0 for a run that was carried out (also when the controller stopped early: that is a
-result), 2 for bad arguments or parameters rejected by the library (``error: <message>``).
+Exit codes: 0 when the command did what it was asked (``simulate``: the run completed), 1 when
+the run failed (``simulate``: the controller stopped early; the reason is the last line), 2 for
+bad arguments, paths or parameters (one line ``error: <message>``, never a traceback).
 """
 
 from __future__ import annotations
@@ -20,8 +21,31 @@ import numpy as np
 from .. import _core
 from ..jsonio import params_to_json
 from ..metrics import json_float, run_metrics
-from ..scenarios import METHOD_NAMES, SCENARIOS, Scenario, closest_approaches, get_scenario
+from ..scenarios import (
+    DEFAULT_PRESET,
+    METHOD_NAMES,
+    Scenario,
+    ScenarioError,
+    closest_approaches,
+    get_scenario,
+    list_scenarios,
+    scenario_path,
+)
 from . import lab
+
+#: A control period above this gets a warning: the guarantees assume a fast sampled loop.
+DT_WARN = 0.05
+
+
+def prepare_out_dir(out: Path) -> Path:
+    """Create ``out`` (and parents); a one-line ``ValueError`` when it is a file or unwritable."""
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out}: exists and is not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"--out {out}: cannot create the directory ({exc.strerror})") from None
+    return out
 
 
 def _version() -> str:
@@ -70,13 +94,19 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"safetrack {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-    sim = sub.add_parser("simulate", help="run a scenario and write figures, metrics and CSV")
-    sim.add_argument("--scenario", default="paper", choices=sorted(SCENARIOS),
-                     help="scenario name (default: paper)")
+    sim = sub.add_parser("simulate", help="run a scenario and write figures, metrics and CSV; "
+                         "exits 1 when the run stops early")
+    sim.add_argument("scenario_file", nargs="?", default=None, metavar="FILE",
+                     help="scenario TOML file (instead of --scenario)")
+    sim.add_argument("--scenario", default=None, metavar="NAME|FILE",
+                     help=f"shipped scenario ({', '.join(list_scenarios())}) or TOML file "
+                          "(default: paper)")
+    sim.add_argument("--preset", default=DEFAULT_PRESET,
+                     help=f"controller preset of the scenario (default: {DEFAULT_PRESET})")
     sim.add_argument("--method", default="proposed", choices=METHOD_NAMES,
                      help="controller variant (default: proposed)")
     sim.add_argument("--out", type=Path, default=None,
-                     help="output directory (default: out/<scenario>)")
+                     help="output directory (default: out/simulate/<scenario>-<preset>)")
     sim.add_argument("--dt", type=_positive_float("--dt"), default=None,
                      help="control period [s] (default: the scenario's, 1e-3 for paper)")
     sim.add_argument("--t-final", dest="t_final", type=_positive_float("--t-final"),
@@ -112,6 +142,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="skip the PNG figures")
     rep.add_argument("--no-progress", dest="progress", action="store_false",
                      help="no progress bar on stderr")
+    path = sub.add_parser("scenario-path",
+                          help="print the path of a shipped scenario file (to copy and edit)")
+    path.add_argument("name", metavar="NAME", help=f"one of: {', '.join(list_scenarios())}")
     lab.register(sub)  # arena, hil, plot-log (LCM)
     return parser
 
@@ -178,14 +211,22 @@ def print_summary(metrics: dict[str, Any], scenario: Scenario, wall: float) -> N
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    scenario = get_scenario(args.scenario, args.method)
+    if args.scenario_file is not None and args.scenario is not None:
+        raise ValueError("give the scenario either as FILE or as --scenario, not both")
+    name = args.scenario_file or args.scenario or "paper"
+    scenario = get_scenario(name, args.method, args.preset)
     if args.dt is not None:
         scenario.dt = args.dt
     if args.t_final is not None:
         scenario.t_final = args.t_final
     if not scenario.t_final > scenario.t0:
         raise ValueError(f"t_final = {scenario.t_final:g} must be > t0 = {scenario.t0:g}")
-    out: Path = args.out if args.out is not None else Path("out") / scenario.name
+    if scenario.dt > DT_WARN:
+        print(f"warning: dt = {scenario.dt:g} s is a slow control loop (above {DT_WARN:g} s): "
+              "the funnels and the CBF assume a fast sampled controller", file=sys.stderr)
+    out: Path = (args.out if args.out is not None
+                 else Path("out") / "simulate" / f"{scenario.name}-{args.preset}")
+    prepare_out_dir(out)
 
     print(f"scenario {scenario.name!r}: {scenario.description}")
     print(f"closest approach of the reference to each obstacle centre over "
@@ -200,7 +241,6 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         t_final=scenario.t_final, dt=scenario.dt, t0=scenario.t0,
     )
     wall = time.perf_counter() - start
-    out.mkdir(parents=True, exist_ok=True)
     metrics = run_metrics(result, scenario)
     print_summary(metrics, scenario, wall)
 
@@ -217,13 +257,22 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         "params": params_to_json(scenario.params),
         **metrics,
     }
-    doc = {"scenario": scenario.name, "runs": [run]}
+    doc = {"scenario": scenario.name, "preset": args.preset, "runs": [run]}
     metrics_path = out / "metrics.json"
     metrics_path.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
     csv_path = out / f"timeseries-{run['method']}.csv"
     write_timeseries_csv(result, csv_path, args.csv_every)
     written += [metrics_path, csv_path]
     print("wrote           : " + ", ".join(str(p) for p in written))
+    if not metrics["completed"]:
+        f = metrics["failure"]
+        print(f"run failed: the controller stopped at t = {_fmt(f['time'])} s ({f['kind']})")
+        return 1
+    return 0
+
+
+def cmd_scenario_path(args: argparse.Namespace) -> int:
+    print(scenario_path(args.name))
     return 0
 
 
@@ -248,6 +297,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         presets=presets, sensitivity=args.sensitivity, t_final=args.t_final, plots=args.plots,
         progress=args.progress, command=command,
     )
+    if args.out is not None:
+        prepare_out_dir(args.out)
     rep = reproduce(cfg)
     print(f"{'preset':<8} {'model':<11} {'method':<10} {'outcome':<44} {'min clearance [m]':<26}"
           " objectives")
@@ -281,12 +332,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # argparse: --help/--version (0) or a usage error (2)
         code = exc.code
         return code if isinstance(code, int) else (0 if code is None else 2)
-    commands = {"simulate": cmd_simulate, "reproduce": cmd_reproduce, **lab.COMMANDS}
+    commands = {"simulate": cmd_simulate, "reproduce": cmd_reproduce,
+                "scenario-path": cmd_scenario_path, **lab.COMMANDS}
     try:
         return commands[args.command](args)
-    except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    except (ValueError, ScenarioError) as exc:  # bad arguments, files or parameters
+        print(f"error: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except OSError as exc:  # a path that cannot be read or written
+        where = f" {exc.filename}" if exc.filename else ""
+        print(f"error:{where}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("error: interrupted", file=sys.stderr)
+        return 130
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
 
 
 if __name__ == "__main__":

@@ -93,8 +93,9 @@ class ProgressBar:
         self.enabled = enabled
         self.width = width
         isatty = getattr(self.stream, "isatty", None)
-        # Not a terminal (a log file, a pipe): redraw rarely so the log stays short.
-        self.min_interval = min_interval if (callable(isatty) and isatty()) else 5.0
+        self._tty = bool(callable(isatty) and isatty())
+        # Not a terminal (a log file, a pipe): a line every 5 s so the log stays short.
+        self.min_interval = min_interval if self._tty else 5.0
         self.done = 0
         self.fraction = 0.0
         self.label = ""
@@ -121,7 +122,7 @@ class ProgressBar:
         if self.enabled:
             self.label = "done"
             self._draw(force=True)
-        if self.enabled and self._drawn:
+        if self.enabled and self._drawn and self._tty:
             self.stream.write("\n")
             self.stream.flush()
         self._drawn = False
@@ -136,9 +137,12 @@ class ProgressBar:
         total_fraction = min((self.done + self.fraction) / self.total, 1.0)
         filled = int(round(self.width * total_fraction))
         bar = "#" * filled + "." * (self.width - filled)
-        line = (f"\r[{bar}] {self.done}/{self.total} {100.0 * total_fraction:5.1f}% "
+        line = (f"[{bar}] {self.done}/{self.total} {100.0 * total_fraction:5.1f}% "
                 f"{now - self.start_time:6.1f} s  {self.label}")
-        self.stream.write(f"{line[:110]:<110}")
+        if self._tty:  # redraw in place
+            self.stream.write(f"\r{line[:110]:<110}")
+        else:  # a log file or a pipe: whole lines, no carriage returns
+            self.stream.write(line.rstrip() + "\n")
         self.stream.flush()
         self._drawn = True
 

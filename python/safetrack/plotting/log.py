@@ -26,12 +26,9 @@ from ..lab.lcmlog import (
 
 
 def _save(fig: Any, path: Path) -> Path:
-    import matplotlib.pyplot as plt
+    from ._figure import save_figure
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=110)
 
 
 def _safe_radii(scenario: Any) -> list[float]:
@@ -46,10 +43,11 @@ def _obstacle_label(scenario: Any, k: int) -> str:
 
 def plot_trajectory(log: LcmLog, path: Path, scenario: Any = None,
                     robot: str | None = None) -> Path:
-    import matplotlib.pyplot as plt
     from matplotlib.patches import Circle
 
-    fig, ax = plt.subplots(figsize=(6.5, 6.5))
+    from ._figure import new_figure
+
+    fig, ax = new_figure(figsize=(6.5, 6.5))
     utime, pose, source = robot_track(log, robot)
     if pose.size:
         ax.plot(pose[:, 0], pose[:, 1], color="tab:blue", lw=1.4, label=f"robot ({source})")
@@ -107,9 +105,9 @@ def plot_trajectory(log: LcmLog, path: Path, scenario: Any = None,
 
 
 def plot_errors(log: LcmLog, path: Path) -> Path:
-    import matplotlib.pyplot as plt
+    from ._figure import new_figure
 
-    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    fig, axes = new_figure(2, 1, figsize=(8, 6), sharex=True)
     s = log.status
     labels = (("e1 [m]", "e_1"), ("e2 [rad]", "e_2"))
     if s is not None and np.any(s.control):
@@ -131,9 +129,9 @@ def plot_errors(log: LcmLog, path: Path) -> Path:
 
 
 def plot_h(log: LcmLog, path: Path, scenario: Any = None) -> Path:
-    import matplotlib.pyplot as plt
+    from ._figure import new_figure
 
-    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    fig, axes = new_figure(2, 1, figsize=(8, 6), sharex=True)
     s = log.status
     radii = _safe_radii(scenario)
     if s is not None and np.any(s.control) and s.h.size:
@@ -168,9 +166,9 @@ def _command_time(log: LcmLog) -> tuple[np.ndarray, str]:
 
 
 def plot_wheel_speeds(log: LcmLog, path: Path) -> Path:
-    import matplotlib.pyplot as plt
+    from ._figure import new_figure
 
-    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    fig, axes = new_figure(2, 1, figsize=(8, 6), sharex=True)
     cm = log.commands
     xlabel = "t [s]"
     if cm is not None and len(cm):
@@ -195,7 +193,7 @@ def plot_wheel_speeds(log: LcmLog, path: Path) -> Path:
 
 def plot_latency(log: LcmLog, path: Path, extra_us: np.ndarray | None = None,
                  extra_label: str = "") -> Path:
-    import matplotlib.pyplot as plt
+    from ._figure import new_figure
 
     series: list[tuple[str, np.ndarray]] = []
     s = log.status
@@ -208,7 +206,7 @@ def plot_latency(log: LcmLog, path: Path, extra_us: np.ndarray | None = None,
         series.append(("logger: pose -> command", logged))
     if extra_us is not None and np.asarray(extra_us).size:
         series.append((extra_label or "extra", np.asarray(extra_us, dtype=float)))
-    fig, axes = plt.subplots(max(1, len(series)), 1, figsize=(8, 2.4 * max(1, len(series))),
+    fig, axes = new_figure(max(1, len(series)), 1, figsize=(8, 2.4 * max(1, len(series))),
                              squeeze=False)
     for ax, (label, a) in zip(axes[:, 0], series):
         a = a[np.isfinite(a)]
@@ -236,9 +234,6 @@ def plot_log(log: LcmLog | PathLike, out_dir: PathLike, scenario: Any = None,
              extra_latency_label: str = "") -> list[Path]:
     """Write the figures of :data:`FIGURES` into out_dir; returns their paths. ``scenario``
     (optional) draws the obstacles and their safe radii; ``robot`` is the robot's body name."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     data = log if isinstance(log, LcmLog) else read_log(log)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

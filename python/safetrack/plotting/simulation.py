@@ -1,7 +1,9 @@
-"""PNG figures of a simulation run (matplotlib, Agg backend: no display needed).
+"""Figures of a simulation run (matplotlib figures without pyplot: the backend is never changed).
 
-Each function writes one PNG and returns its path. Lines are downsampled to at most
-:data:`MAX_POINTS` points so that a 300 s run at 1 ms plots in well under a second.
+The one-run functions take ``ax=`` (draw into your axes) and/or ``path=`` (write a PNG) and
+return the ``Figure``; the paper's Figs. 1-5 write one PNG each and return its path. Lines are
+downsampled to at most :data:`MAX_POINTS` points so that a 300 s run at 1 ms plots in well
+under a second.
 """
 
 from __future__ import annotations
@@ -11,17 +13,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Union
 
-import matplotlib
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle as CirclePatch
 
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.axes import Axes  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-from matplotlib.patches import Circle as CirclePatch  # noqa: E402
-
-from ..scenarios import Scenario, obstacle_centres  # noqa: E402
+from ..scenarios import Scenario, obstacle_centres
+from ._figure import new_figure, save_figure
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -53,11 +51,34 @@ def _per_obstacle(result: Any, name: str) -> np.ndarray:
 
 
 def _save(fig: Figure, path: PathLike) -> Path:
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return save_figure(fig, path)
+
+
+def _axes(ax: Axes | None, figsize: tuple[float, float]) -> tuple[Figure, Axes]:
+    """The caller's axes and their figure, or a new figure with one axes."""
+    if ax is None:
+        return new_figure(figsize=figsize)
+    fig = ax.get_figure()
+    if fig is None:
+        raise ValueError("ax is not attached to a figure")
+    return fig, ax  # type: ignore[return-value]
+
+
+def _finish(fig: Figure, path: PathLike | None, own: bool) -> Figure:
+    if own:
+        fig.tight_layout()
+    if path is not None:
+        save_figure(fig, path)
+    return fig
+
+
+def reference_from_result(result: Any) -> np.ndarray:
+    """The reference points p_d(t_k) a run tracked, rebuilt from its record (n, 2) [m]:
+    p_d = p + e1 (cos phi_d, sin phi_d) (eq. 2)."""
+    e1 = np.asarray(result.e1, dtype=float)
+    phi_d = np.asarray(result.phi_d, dtype=float)
+    return np.column_stack((np.asarray(result.x) + e1 * np.cos(phi_d),
+                            np.asarray(result.y) + e1 * np.sin(phi_d)))
 
 
 def _mark_failure(ax: Axes, result: Any) -> None:
@@ -71,18 +92,34 @@ def _obstacle_colour(k: int) -> str:
 
 def plot_trajectory(
     result: Any,
-    scenario: Scenario,
-    path: PathLike,
+    scenario: Scenario | None = None,
+    path: PathLike | None = None,
     snapshots: Sequence[float] = (0, 50, 150, 200, 250, 300),
-) -> Path:
+    *,
+    ax: Axes | None = None,
+) -> Figure:
     """Robot path, reference and obstacles (disc R_o, dashed safe circle R_o + rho_o).
 
-    A static obstacle is drawn once; a moving one at its position at every snapshot time within
-    [t0, t_final]. Robot and reference markers are placed at the snapshot times the run reached.
+    With ``scenario`` the whole reference, the obstacles and snapshot markers are drawn (a
+    static obstacle once, a moving one at every snapshot time within [t0, t_final]); without
+    it, the robot path and the reference points it tracked (rebuilt from the record).
     """
     t = np.asarray(result.t, dtype=float)
     stride = _stride(t.size)
-    fig, ax = plt.subplots(figsize=(11, 4.8))
+    own = ax is None
+    fig, ax = _axes(ax, (11, 4.8))
+    if scenario is None:
+        p_ref = reference_from_result(result)
+        ax.plot(_down(p_ref[:, 0], stride), _down(p_ref[:, 1], stride), color="tab:blue",
+                lw=1.0, ls="--", label="reference $p_d$")
+        ax.plot(_down(result.x, stride), _down(result.y, stride), color="tab:orange", lw=1.4,
+                label="robot $p$")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.grid(True, lw=0.3)
+        ax.legend(fontsize=7, loc="best")
+        return _finish(fig, path, own)
 
     t_ref = np.linspace(scenario.t0, scenario.t_final, 3001)
     p_ref, _ = scenario.reference.sample_many(t_ref)
@@ -130,8 +167,7 @@ def plot_trajectory(
     ax.set_title(f"{scenario.name}: trajectory ({scenario.params.method.name})")
     ax.grid(True, lw=0.3)
     ax.legend(fontsize=7, loc="best", ncol=2)
-    fig.tight_layout()
-    return _save(fig, path)
+    return _finish(fig, path, own)
 
 
 def _plot_error_band(ax: Any, result: Any, i: int, unit: str, colour: str) -> None:
@@ -153,23 +189,33 @@ def _plot_error_band(ax: Any, result: Any, i: int, unit: str, colour: str) -> No
     ax.legend(fontsize=7, loc="upper right")
 
 
-def plot_errors(result: Any, path: PathLike) -> Path:
-    """e1 and e2 with their flexible bands (solid) and inflexible bounds of eq. (3) (dashed)."""
-    fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+def plot_errors(
+    result: Any, path: PathLike | None = None, *, axes: Sequence[Axes] | None = None
+) -> Figure:
+    """e1 and e2 with their flexible bands (solid) and inflexible bounds of eq. (3) (dashed).
+
+    ``axes``: two axes to draw e1 and e2 into (default: a new figure)."""
+    own = axes is None
+    if axes is None:
+        fig, axes = new_figure(2, 1, figsize=(9, 6), sharex=True)
+        fig.suptitle("Tracking errors and performance bounds")
+    else:
+        if len(axes) != 2:
+            raise ValueError(f"axes must hold 2 Axes (e1, e2), got {len(axes)}")
+        fig = _axes(axes[0], (9, 6))[0]
     for ax, i, unit in zip(axes, (1, 2), ("m", "rad")):
         _plot_error_band(ax, result, i, unit, "tab:blue")
     axes[-1].set_xlabel("t [s]")
-    fig.suptitle("Tracking errors and performance bounds")
-    fig.tight_layout()
-    return _save(fig, path)
+    return _finish(fig, path, own)
 
 
-def plot_eta(result: Any, path: PathLike) -> Path:
+def plot_eta(result: Any, path: PathLike | None = None, *, ax: Axes | None = None) -> Figure:
     """The four auxiliary states eta_1r, eta_1l, eta_2r, eta_2l of eq. (7)."""
     t = np.asarray(result.t, dtype=float)
     s = _stride(t.size)
     td = _down(t, s)
-    fig, ax = plt.subplots(figsize=(9, 4))
+    own = ax is None
+    fig, ax = _axes(ax, (9, 4))
     for name, label in (("eta_1r", r"$\eta_{1r}$"), ("eta_1l", r"$\eta_{1l}$"),
                         ("eta_2r", r"$\eta_{2r}$"), ("eta_2l", r"$\eta_{2l}$")):
         ax.plot(td, _down(getattr(result, name), s), lw=1.1, label=label)
@@ -179,13 +225,16 @@ def plot_eta(result: Any, path: PathLike) -> Path:
     ax.set_title("Auxiliary system states")
     ax.grid(True, lw=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    return _save(fig, path)
+    return _finish(fig, path, own)
 
 
 def plot_distances(
-    result: Any, path: PathLike, safe_radii: Sequence[float] | None = None
-) -> Path:
+    result: Any,
+    path: PathLike | None = None,
+    safe_radii: Sequence[float] | None = None,
+    *,
+    ax: Axes | None = None,
+) -> Figure:
     """Distance |p - p_o| to each obstacle, with its safe line R_o + rho_o when given."""
     t = np.asarray(result.t, dtype=float)
     s = _stride(t.size)
@@ -194,7 +243,8 @@ def plot_distances(
     n_obs = int(result.n_obstacles)
     if safe_radii is not None and len(safe_radii) != n_obs:
         raise ValueError(f"safe_radii has {len(safe_radii)} entries; expected {n_obs}")
-    fig, ax = plt.subplots(figsize=(9, 4))
+    own = ax is None
+    fig, ax = _axes(ax, (9, 4))
     for k in range(n_obs):
         colour = _obstacle_colour(k)
         ax.plot(td, _down(d[:, k], s), color=colour, lw=1.1, label=f"obstacle {k + 1}")
@@ -207,17 +257,17 @@ def plot_distances(
     ax.set_title("Distance to each obstacle")
     ax.grid(True, lw=0.3)
     ax.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
-    return _save(fig, path)
+    return _finish(fig, path, own)
 
 
-def plot_cbf(result: Any, path: PathLike) -> Path:
+def plot_cbf(result: Any, path: PathLike | None = None, *, ax: Axes | None = None) -> Figure:
     """Position-heading CBF h_o of eq. (9) for each obstacle; safe while h_o >= 0."""
     t = np.asarray(result.t, dtype=float)
     s = _stride(t.size)
     td = _down(t, s)
     h = _per_obstacle(result, "h")
-    fig, ax = plt.subplots(figsize=(9, 4))
+    own = ax is None
+    fig, ax = _axes(ax, (9, 4))
     for k in range(int(result.n_obstacles)):
         ax.plot(td, _down(h[:, k], s), color=_obstacle_colour(k), lw=1.1,
                 label=f"$h_{k + 1}$")
@@ -232,20 +282,20 @@ def plot_cbf(result: Any, path: PathLike) -> Path:
     ax.set_title("Position-heading CBFs")
     ax.grid(True, lw=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    return _save(fig, path)
+    return _finish(fig, path, own)
 
 
 def plot_all(result: Any, scenario: Scenario, out_dir: PathLike) -> list[Path]:
     """Every figure into out_dir: trajectory, errors, eta, distances, cbf (.png)."""
     out = Path(out_dir)
-    return [
-        plot_trajectory(result, scenario, out / "trajectory.png"),
-        plot_errors(result, out / "errors.png"),
-        plot_eta(result, out / "eta.png"),
-        plot_distances(result, out / "distances.png", scenario.safe_radii()),
-        plot_cbf(result, out / "cbf.png"),
-    ]
+    paths = [out / name for name in ("trajectory.png", "errors.png", "eta.png",
+                                     "distances.png", "cbf.png")]
+    plot_trajectory(result, scenario, paths[0])
+    plot_errors(result, paths[1])
+    plot_eta(result, paths[2])
+    plot_distances(result, paths[3], scenario.safe_radii())
+    plot_cbf(result, paths[4])
+    return paths
 
 
 # ------------------------------------------------------------ the paper's Figs. 1-5 ---
@@ -362,7 +412,7 @@ def plot_fig1_trajectory(
     snaps = [float(s) for s in snapshots if scenario.t0 <= s <= scenario.t_final]
     if not snaps:
         snaps = [scenario.t0]
-    fig, axes = plt.subplots(len(snaps), 1, figsize=(11, 2.0 * len(snaps) + 0.8), sharex=True)
+    fig, axes = new_figure(len(snaps), 1, figsize=(11, 2.0 * len(snaps) + 0.8), sharex=True)
     axes_list: list[Axes] = list(np.atleast_1d(axes))
 
     t_ref = np.linspace(scenario.t0, scenario.t_final, 3001)
@@ -399,7 +449,7 @@ def plot_fig2_errors(runs: dict[str, Any], path: PathLike, title: str = "") -> P
     Left column the proposed method, right column the inflexible method (the paper's (a)/(c) and
     (b)/(d)).
     """
-    fig, axes = plt.subplots(2, 2, figsize=(12, 6.5), sharex="col")
+    fig, axes = new_figure(2, 2, figsize=(12, 6.5), sharex="col")
     for col, method in enumerate(("proposed", "inflexible")):
         result = runs.get(method)
         for row, (i, unit) in enumerate(((1, "m"), (2, "rad"))):
@@ -421,7 +471,7 @@ def plot_fig3_eta(runs: dict[str, Any], path: PathLike, title: str = "") -> Path
     """Fig. 3: the four auxiliary states of the proposed method."""
     result = runs.get("proposed")
     if result is None:
-        fig, ax = plt.subplots(figsize=(9, 4))
+        fig, ax = new_figure(figsize=(9, 4))
         _not_run(ax, "proposed")
         return _save(fig, path)
     fig = plot_eta_figure(result)
@@ -435,7 +485,7 @@ def plot_eta_figure(result: Any) -> Figure:
     t = np.asarray(result.t, dtype=float)
     s = _stride(t.size)
     td = _down(t, s)
-    fig, axes = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
+    fig, axes = new_figure(2, 1, figsize=(9, 5.5), sharex=True)
     for ax, i, unit in zip(axes, (1, 2), ("m", "rad")):
         for side in ("r", "l"):
             ax.plot(td, _down(getattr(result, f"eta_{i}{side}"), s), lw=1.1,
@@ -452,7 +502,7 @@ def plot_fig4_distances(
     runs: dict[str, Any], path: PathLike, safe_radii: Sequence[float], title: str = ""
 ) -> Path:
     """Fig. 4: distance to each obstacle, (a) with the CBF (proposed), (b) without (no_filter)."""
-    fig, axes = plt.subplots(1, 2, figsize=(13, 4.5), sharey=True)
+    fig, axes = new_figure(1, 2, figsize=(13, 4.5), sharey=True)
     for ax, method, letter in zip(axes, ("proposed", "no_filter"), "ab"):
         result = runs.get(method)
         if result is None:
@@ -484,7 +534,7 @@ def plot_fig4_distances(
 def plot_fig5_cbf(runs: dict[str, Any], path: PathLike, title: str = "") -> Path:
     """Fig. 5: h_o of eq. (9) for each obstacle, proposed method (safe while h_o >= 0)."""
     result = runs.get("proposed")
-    fig, ax = plt.subplots(figsize=(9, 4))
+    fig, ax = new_figure(figsize=(9, 4))
     if result is None:
         _not_run(ax, "proposed")
         return _save(fig, path)
@@ -518,7 +568,7 @@ def plot_e1_decay(
     The centre of the flexible band, (ebar_1r - ebar_1l) / 2, is where eq. (12) drives e1; a
     sampled controller overshoots the reference point once e1 < |u| dt / 2.
     """
-    fig, ax = plt.subplots(figsize=(9, 4.5))
+    fig, ax = new_figure(figsize=(9, 4.5))
     for method, result in runs.items():
         t = np.asarray(result.t, dtype=float)
         s = _stride(t.size)

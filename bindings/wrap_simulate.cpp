@@ -219,6 +219,25 @@ void wrap_simulate(py::module_& m) {
     return s + ")";
   });
   sr.def(py::pickle(&get_state, &set_state));
+  // Notebook views, written in Python (safetrack/results.py) and bound here so that they are
+  // ordinary methods of the type (and of its stub).
+  const auto forward = [](const char* fn) {
+    return [fn](const py::object& self, const py::args& args, const py::kwargs& kwargs) {
+      return py::module_::import("safetrack.results").attr(fn)(self, *args, **kwargs);
+    };
+  };
+  sr.def("to_dataframe", forward("to_dataframe"),
+         "A pandas DataFrame with one column per signal and per obstacle (h_1, distance_2, "
+         "...); pandas is optional: pip install 'safetrack[pandas]'.");
+  sr.def("columns", forward("columns"),
+         "Every recorded signal as a dict name -> 1-D ndarray of rows; per-obstacle signals as "
+         "<name>_<k>, k = 1, 2, ...");
+  sr.def("metrics", forward("metrics"),
+         "metrics(scenario=None, *, safe_radii=None, t0=None): the run's metrics "
+         "(safetrack.metrics.run_metrics): completion, clearances, funnel margins, limits.");
+  sr.def("plot", forward("plot"),
+         "plot(scenario=None): an overview matplotlib Figure (trajectory, e1 and e2 in their "
+         "funnels, the CBFs); the backend is never changed.");
 
   const safetrack::SimulationOptions defaults{};
   m.def(

@@ -10,7 +10,6 @@ from __future__ import annotations
 import enum
 
 from . import _core
-from . import results as _results
 from ._core import (
     AuxiliaryGains,
     CbfRow,
@@ -66,8 +65,6 @@ from .funnels import admissible_rho_0, fit_initial_funnels
 from .scenarios import Scenario, ScenarioError, list_scenarios, load_scenario
 
 __version__: str = _core.__version__
-
-_results.attach(SimulationResult)  # result.to_dataframe(), .columns(), .metrics(), .plot()
 
 
 def __getattr__(name: str) -> object:

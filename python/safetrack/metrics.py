@@ -99,6 +99,33 @@ def _per_obstacle(result: Any, name: str) -> np.ndarray:
     return a
 
 
+def _safe_radii_and_t0(
+    result: Any, scenario: Scenario | None, safe_radii: Any, t0: float | None
+) -> tuple[np.ndarray, float]:
+    """R_o + rho_o per obstacle and t0, from the scenario, the arguments or the result."""
+    n_obs = int(result.n_obstacles)
+    if scenario is not None:
+        if n_obs != len(scenario.obstacles):
+            raise ValueError(
+                f"result has {n_obs} obstacles but scenario {scenario.name!r} has "
+                f"{len(scenario.obstacles)}"
+            )
+        safe_radii = scenario.safe_radii()
+        t0 = scenario.t0
+    elif safe_radii is None:
+        carried = getattr(result, "obstacles", None)
+        if carried is None and n_obs:
+            raise ValueError("run_metrics needs scenario= or safe_radii= (R_o + rho_o of each "
+                             "obstacle): this result does not carry its obstacles")
+        safe_radii = [float(o.radius + o.margin) for o in (carried or [])]
+    if len(safe_radii) != n_obs:
+        raise ValueError(f"safe_radii has {len(safe_radii)} entries; expected {n_obs}")
+    if t0 is None:
+        t = np.asarray(result.t, dtype=float)
+        t0 = float(t[0]) if t.size else 0.0
+    return np.asarray(safe_radii, dtype=float), float(t0)
+
+
 def run_metrics(
     result: Any,
     scenario: Scenario | None = None,
@@ -121,24 +148,7 @@ def run_metrics(
     """
     n_obs = int(result.n_obstacles)
     t = np.asarray(result.t, dtype=float)
-    if scenario is not None:
-        if n_obs != len(scenario.obstacles):
-            raise ValueError(
-                f"result has {n_obs} obstacles but scenario {scenario.name!r} has "
-                f"{len(scenario.obstacles)}"
-            )
-        safe_radii = scenario.safe_radii()
-        t0 = scenario.t0
-    elif safe_radii is None:
-        carried = getattr(result, "obstacles", None)
-        if carried is None and n_obs:
-            raise ValueError("run_metrics needs scenario= or safe_radii= (R_o + rho_o of each "
-                             "obstacle): this result does not carry its obstacles")
-        safe_radii = [float(o.radius + o.margin) for o in (carried or [])]
-    if len(safe_radii) != n_obs:
-        raise ValueError(f"safe_radii has {len(safe_radii)} entries; expected {n_obs}")
-    if t0 is None:
-        t0 = float(t[0]) if t.size else 0.0
+    safe, t0 = _safe_radii_and_t0(result, scenario, safe_radii, t0)
     status = np.asarray(result.status, dtype=np.uint32)
     u = np.asarray(result.u, dtype=float)
     w = np.asarray(result.w, dtype=float)
@@ -155,7 +165,6 @@ def run_metrics(
 
     h = _per_obstacle(result, "h")
     distance = _per_obstacle(result, "distance")
-    safe = np.asarray(safe_radii, dtype=float)
     clearance = distance - safe[None, :] if n_obs else distance
     min_h = [_nanmin(h[:, k]) for k in range(n_obs)]
     min_clearance = [_nanmin(clearance[:, k]) for k in range(n_obs)]

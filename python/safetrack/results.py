@@ -1,6 +1,6 @@
 """Notebook-friendly views of a ``SimulationResult``: a DataFrame, the metrics, an overview plot.
 
-Importing :mod:`safetrack` attaches them as methods: ``result.to_dataframe()``,
+The bindings expose them as methods of ``SimulationResult``: ``result.to_dataframe()``,
 ``result.columns()``, ``result.metrics(scenario=None)`` and ``result.plot()``. pandas is an
 optional dependency (``pip install safetrack[pandas]``, also pulled in by the campaign tool);
 matplotlib is imported only by ``plot``.
@@ -81,10 +81,3 @@ def plot(result: Any, scenario: Any = None) -> Any:
     plot_cbf(result, ax=axes[1, 0])
     fig.tight_layout()
     return fig
-
-
-def attach(cls: Any) -> None:
-    """Add ``to_dataframe``, ``columns``, ``metrics`` and ``plot`` as methods of ``cls``."""
-    for name, fn in (("to_dataframe", to_dataframe), ("columns", columns),
-                     ("metrics", metrics), ("plot", plot)):
-        setattr(cls, name, fn)

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["params_to_json", "to_json_value", "write_json"]
+__all__ = ["params_to_json", "plain", "to_json_value", "write_json"]
 
 
 def to_json_value(value: Any) -> Any:
@@ -66,15 +66,17 @@ def write_json(path: Path | str, data: Any) -> Path:
     """Write data as indented JSON (NaN/inf as null); creates the parent directory."""
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(_plain(data), indent=2) + "\n", encoding="utf-8")
+    out.write_text(json.dumps(plain(data), indent=2) + "\n", encoding="utf-8")
     return out
 
 
-def _plain(value: Any) -> Any:
+def plain(value: Any) -> Any:
+    """value with NaN and inf as None, numpy scalars as Python ones, paths as strings (recursively
+    through dicts, lists and tuples), so that ``json.dumps(..., allow_nan=False)`` works."""
     if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
+        return {str(k): plain(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
+        return [plain(v) for v in value]
     if isinstance(value, Path):
         return str(value)
     if isinstance(value, (np.floating, float)):

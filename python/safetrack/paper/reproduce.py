@@ -27,7 +27,7 @@ from typing import Any, TextIO
 import numpy as np
 
 from .. import _core
-from ..metrics import json_float
+from ..jsonio import plain
 from ..scenarios import Scenario, closest_approaches, load_scenario
 from .progress import ProgressBar
 from .runs import (
@@ -242,7 +242,7 @@ def _write_json_files(plan: _Plan, rep: Reproduction) -> None:
         "paper_dt_scan": rep.paper_dt_scan or [],
     }
     sens_path = out / "sensitivity.json"
-    sens_path.write_text(json.dumps(_jsonable(sens_doc), indent=2, allow_nan=False) + "\n")
+    sens_path.write_text(json.dumps(plain(sens_doc), indent=2, allow_nan=False) + "\n")
     rep.files.append(sens_path)
 
 
@@ -320,18 +320,3 @@ def reproduce(cfg: ReproduceConfig) -> Reproduction:
     report_path.write_text(render_report(_report_context(cfg, plan, rep, findings, facts)))
     rep.files.append(report_path)
     return rep
-
-
-def _jsonable(value: Any) -> Any:
-    """Replace non-finite floats by None (recursively) so that json.dumps(allow_nan=False) works."""
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, (float, np.floating)):
-        return json_float(value)
-    if isinstance(value, (np.integer,)):
-        return int(value)
-    if isinstance(value, np.bool_):
-        return bool(value)
-    return value

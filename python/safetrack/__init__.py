@@ -75,6 +75,10 @@ def __getattr__(name: str) -> object:
         from . import continuous
 
         return getattr(continuous, name)
+    if name == "plotting":  # matplotlib is imported only when plotting is used
+        import importlib
+
+        return importlib.import_module(".plotting", __name__)
     raise AttributeError(f"module 'safetrack' has no attribute {name!r}")
 
 
@@ -152,6 +156,7 @@ __all__ = [
     "list_scenarios",
     "load_scenario",
     "performance_rho",
+    "plotting",
     "phi_d_dot",
     "proximity_tau",
     "reference_radial_speed",
@@ -163,3 +168,7 @@ __all__ = [
     "unicycle_derivative",
     "wrap_angle",
 ]
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

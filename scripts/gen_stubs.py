@@ -51,6 +51,9 @@ FIXUPS: tuple[tuple[str, str], ...] = (
     # py::kwargs is untyped in the generated stub.
     ("def replace(self, **kwargs) -> ControllerParams:",
      "def replace(self, **kwargs: typing.Any) -> ControllerParams:"),
+    # py::args / py::kwargs of the forwarding methods (safetrack.results) are untyped too.
+    ("(self, *args, **kwargs) -> typing.Any:",
+     "(self, *args: typing.Any, **kwargs: typing.Any) -> typing.Any:"),
     # The ndarray overload of wrap_angle overlaps the array-like one (mypy's overload check).
     (_WRAP := "def wrap_angle(a: numpy.typing.NDArray[numpy.float64]) -> "
               "numpy.typing.NDArray[numpy.float64]:",

@@ -2120,19 +2120,19 @@ class SimulationResult:
         """
         Every recorded signal as a dict name -> ndarray (read-only views).
         """
-    def columns(self, *args, **kwargs) -> typing.Any:
+    def columns(self, *args: typing.Any, **kwargs: typing.Any) -> typing.Any:
         """
         Every recorded signal as a dict name -> 1-D ndarray of rows; per-obstacle signals as <name>_<k>, k = 1, 2, ...
         """
-    def metrics(self, *args, **kwargs) -> typing.Any:
+    def metrics(self, *args: typing.Any, **kwargs: typing.Any) -> typing.Any:
         """
         metrics(scenario=None, *, safe_radii=None, t0=None): the run's metrics (safetrack.metrics.run_metrics): completion, clearances, funnel margins, limits.
         """
-    def plot(self, *args, **kwargs) -> typing.Any:
+    def plot(self, *args: typing.Any, **kwargs: typing.Any) -> typing.Any:
         """
         plot(scenario=None): an overview matplotlib Figure (trajectory, e1 and e2 in their funnels, the CBFs); the backend is never changed.
         """
-    def to_dataframe(self, *args, **kwargs) -> typing.Any:
+    def to_dataframe(self, *args: typing.Any, **kwargs: typing.Any) -> typing.Any:
         """
         A pandas DataFrame with one column per signal and per obstacle (h_1, distance_2, ...); pandas is optional: pip install 'safetrack[pandas]'.
         """

@@ -30,6 +30,8 @@ from ._core import (
     PerformanceParams,
     ResetReport,
     SampledTrajectory,
+    SensorModel,
+    SensorParams,
     SimulationResult,
     Sinusoid,
     SurgeLaw,
@@ -73,6 +75,10 @@ def __getattr__(name: str) -> object:
         from . import continuous
 
         return getattr(continuous, name)
+    if name == "plotting":  # matplotlib is imported only when plotting is used
+        import importlib
+
+        return importlib.import_module(".plotting", __name__)
     raise AttributeError(f"module 'safetrack' has no attribute {name!r}")
 
 
@@ -121,6 +127,8 @@ __all__ = [
     "SampledTrajectory",
     "Scenario",
     "ScenarioError",
+    "SensorModel",
+    "SensorParams",
     "SimulationResult",
     "Sinusoid",
     "Status",
@@ -148,6 +156,7 @@ __all__ = [
     "list_scenarios",
     "load_scenario",
     "performance_rho",
+    "plotting",
     "phi_d_dot",
     "proximity_tau",
     "reference_radial_speed",
@@ -159,3 +168,7 @@ __all__ = [
     "unicycle_derivative",
     "wrap_angle",
 ]
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

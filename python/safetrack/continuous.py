@@ -98,6 +98,8 @@ _SCALAR_COLUMNS: tuple[str, ...] = (
     "w_opt", "u", "w",
 )  # fmt: skip
 _OBSTACLE_COLUMNS: tuple[str, ...] = ("h", "distance", "cbf_a", "cbf_b")
+_MEASURED_COLUMNS: tuple[str, ...] = (
+    "x_measured", "y_measured", "phi_measured", "e1_measured", "e2_measured")
 
 
 @dataclass
@@ -169,9 +171,16 @@ class ContinuousResult:
     def __len__(self) -> int:
         return self.rows
 
+    # No sensor model in continuous time: the controller sees the true pose.
+    x_measured = property(lambda self: self.x, doc="= x (no sensor in continuous time)")
+    y_measured = property(lambda self: self.y, doc="= y")
+    phi_measured = property(lambda self: self.phi, doc="= phi")
+    e1_measured = property(lambda self: self.e1, doc="= e1")
+    e2_measured = property(lambda self: self.e2, doc="= e2")
+
     def as_dict(self) -> dict[str, np.ndarray]:
         """Every recorded signal as a dict name -> ndarray (as SimulationResult.as_dict)."""
-        d = {n: getattr(self, n) for n in _SCALAR_COLUMNS}
+        d = {n: getattr(self, n) for n in _SCALAR_COLUMNS + _MEASURED_COLUMNS}
         d["status"] = self.status
         for n in _OBSTACLE_COLUMNS:
             d[n] = getattr(self, n)
@@ -371,34 +380,9 @@ def _record(
     return out
 
 
-def simulate_continuous(
-    params: _core.ControllerParams,
-    reference: Any,
-    obstacles: Sequence[_core.Obstacle] | None,
-    initial_pose: Any,
-    *,
-    t0: float = 0.0,
-    t_final: float = 300.0,
-    rtol: float = 1e-8,
-    atol: float = 1e-10,
-    method: str | type = "Radau",
-    max_step: float = math.inf,
-    sample_dt: float = 0.01,
-    progress: Callable[[float], Any] | None = None,
-) -> ContinuousResult:
-    """Solve the closed loop as an ODE from ``t0`` to ``t_final`` (see the module docstring).
-
-    ``reference``: a Trajectory or any type it holds (Sinusoid, Line, ...). ``obstacles``:
-    Obstacle objects whose ``position`` is the centre at t = 0 (constant velocity).
-    ``initial_pose``: [x, y, phi]. ``rtol``, ``atol``, ``max_step``: passed to the solver
-    (``atol`` applies to xe, ye [m], phi [rad] and eta alike). ``method``: a
-    ``scipy.integrate.OdeSolver`` name or class. ``sample_dt`` [s]: spacing of the recorded
-    rows. ``progress(t)`` is called after every accepted step.
-
-    Raises ValueError for invalid options, parameters, obstacles or an initial state outside
-    the funnels (as :func:`safetrack.simulate`).
-    """
-    wall0 = time.perf_counter()
+def _check_times(t0: float, t_final: float, sample_dt: float,
+                 max_step: float) -> tuple[float, float]:
+    """(t0, t_final) as floats; ValueError naming the option that is out of range."""
     t0 = float(t0)
     t_final = float(t_final)
     if not (math.isfinite(t0) and math.isfinite(t_final) and t_final > t0):
@@ -407,17 +391,18 @@ def simulate_continuous(
         raise ValueError(f"sample_dt = {sample_dt} is out of range; allowed: (0, inf)")
     if not (max_step > 0.0):
         raise ValueError(f"max_step = {max_step} is out of range; allowed: (0, inf]")
-    solver_cls = _solver_class(method)
-    pose = np.asarray(initial_pose, dtype=float).reshape(3)
-    obstacles = list(obstacles) if obstacles is not None else []
-    for k, o in enumerate(obstacles):
-        if not isinstance(o, _core.Obstacle):
-            raise TypeError(f"obstacles[{k}] is {type(o).__name__}, expected Obstacle")
-    loop = _ClosedLoop(params, reference, obstacles, t0, pose)
+    return t0, t_final
 
-    solver = solver_cls(
-        loop.rhs, t0, loop.y0, t_final, rtol=rtol, atol=atol, max_step=max_step
-    )
+
+def _integrate(
+    loop: _ClosedLoop, solver: Any, t0: float, t_final: float,
+    progress: Callable[[float], Any] | None,
+) -> tuple[list[float], list[Any], str | None, str | None, float, int]:
+    """Step the solver until t_final or the first terminal event (located on the dense output).
+
+    Returns the accepted times and their interpolants, the failure kind and detail (None when
+    the run completed), the end time and the number of accepted steps.
+    """
     ts: list[float] = [t0]
     interpolants: list[Any] = []
     g_old = loop.events(t0, loop.y0)
@@ -465,6 +450,52 @@ def simulate_continuous(
             break
     if progress is not None:
         progress(t_end)
+
+    return ts, interpolants, kind, detail, t_end, steps
+
+
+def simulate_continuous(
+    params: _core.ControllerParams,
+    reference: Any,
+    obstacles: Sequence[_core.Obstacle] | None,
+    initial_pose: Any,
+    *,
+    t0: float = 0.0,
+    t_final: float = 300.0,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    method: str | type = "Radau",
+    max_step: float = math.inf,
+    sample_dt: float = 0.01,
+    progress: Callable[[float], Any] | None = None,
+) -> ContinuousResult:
+    """Solve the closed loop as an ODE from ``t0`` to ``t_final`` (see the module docstring).
+
+    ``reference``: a Trajectory or any type it holds (Sinusoid, Line, ...). ``obstacles``:
+    Obstacle objects whose ``position`` is the centre at t = 0 (constant velocity).
+    ``initial_pose``: [x, y, phi]. ``rtol``, ``atol``, ``max_step``: passed to the solver
+    (``atol`` applies to xe, ye [m], phi [rad] and eta alike). ``method``: a
+    ``scipy.integrate.OdeSolver`` name or class. ``sample_dt`` [s]: spacing of the recorded
+    rows. ``progress(t)`` is called after every accepted step.
+
+    Raises ValueError for invalid options, parameters, obstacles or an initial state outside
+    the funnels (as :func:`safetrack.simulate`).
+    """
+    wall0 = time.perf_counter()
+    t0, t_final = _check_times(t0, t_final, sample_dt, max_step)
+    solver_cls = _solver_class(method)
+    pose = np.asarray(initial_pose, dtype=float).reshape(3)
+    obstacles = list(obstacles) if obstacles is not None else []
+    for k, o in enumerate(obstacles):
+        if not isinstance(o, _core.Obstacle):
+            raise TypeError(f"obstacles[{k}] is {type(o).__name__}, expected Obstacle")
+    loop = _ClosedLoop(params, reference, obstacles, t0, pose)
+
+    solver = solver_cls(
+        loop.rhs, t0, loop.y0, t_final, rtol=rtol, atol=atol, max_step=max_step
+    )
+    ts, interpolants, kind, detail, t_end, steps = _integrate(loop, solver, t0, t_final,
+                                                             progress)
 
     grid = _sample_grid(t0, t_end, sample_dt)
     if interpolants:

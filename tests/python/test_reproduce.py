@@ -18,20 +18,18 @@ import pytest
 from safetrack import status
 from safetrack.cli import main
 from safetrack.metrics import METRIC_KEYS
-from safetrack.reproduce import (
+from safetrack.paper.progress import ProgressBar
+from safetrack.paper.runs import (
     CSV_COLUMNS,
     METHODS,
-    ProgressBar,
     Run,
     _segments,
     execute,
-    fit_e1_decay,
     grid_rows,
     objectives,
-    paper_dt_scan,
     recovery_threshold,
-    sensitivity_cases,
 )
+from safetrack.paper.studies import fit_e1_decay, paper_dt_scan, sensitivity_cases
 from safetrack.scenarios import Scenario, closest_approaches, load_scenario
 
 FIGURES = ("fig1_trajectory", "fig2_errors", "fig3_eta", "fig4_distances", "fig5_cbf")
@@ -112,7 +110,7 @@ def test_paper_preset_continuous_stops_soon_after_the_cbf_acts(paper_continuous:
 
 
 def test_paper_preset_continuous_without_cbf_reaches_e1_zero(scenario: Scenario) -> None:
-    m = execute(scenario, "paper", "no_cbf", "continuous").metrics
+    m = execute(scenario, "paper", "no_filter", "continuous").metrics
     assert m["failure"]["kind"] == "e1_zero"
     assert 80.0 <= m["failure"]["time"] <= 86.0
     assert m["min_clearance"][0] < 0.0  # w = w* drives through obstacle 1's safe disc
@@ -267,8 +265,13 @@ def test_sensitivity_cases(scenario: Scenario) -> None:
     assert scenario.obstacles[0].radius == 1.5  # the original is untouched
 
 
+class _Tty(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
 def test_progress_bar() -> None:
-    buf = io.StringIO()
+    buf = _Tty()
     bar = ProgressBar(4, stream=buf, min_interval=0.0)
     bar.start("first")
     bar.update(0.5)
@@ -276,6 +279,14 @@ def test_progress_bar() -> None:
     bar.close()
     text = buf.getvalue()
     assert "\r[" in text and "first" in text and text.endswith("\n")
+    # Not a terminal (a log file): whole lines, never a carriage return.
+    log = io.StringIO()
+    bar = ProgressBar(4, stream=log)
+    bar.start("first")
+    bar.finish_item()
+    bar.close()
+    lines = log.getvalue().splitlines()
+    assert "\r" not in log.getvalue() and lines[0].startswith("[") and "done" in lines[-1]
     quiet = io.StringIO()
     bar = ProgressBar(4, stream=quiet, enabled=False)
     bar.start("x")
@@ -333,7 +344,7 @@ def test_cli_metrics_json_schema(cli_run: tuple[int, Path, str, str]) -> None:
         assert r["dt"] == (1e-3 if r["time_model"] == "zoh" else None)
         for key in PARAM_KEYS:
             assert key in r["params"], key
-        assert r["params"]["method"] == {"no_cbf": "no_filter"}.get(r["method"], r["method"])
+        assert r["params"]["method"] == r["method"]
         assert isinstance(r["completed"], bool) and isinstance(r["nonfinite"], bool)
         if r["completed"]:
             assert r["failure"] is None
@@ -348,8 +359,8 @@ def test_cli_metrics_json_schema(cli_run: tuple[int, Path, str, str]) -> None:
     # method stops at its e2 bound, the proposed one meets every objective.
     for tm in ("zoh", "continuous"):
         assert objectives(robust[("proposed", tm)])["all"]
-        assert all(c < 0.0 for c in robust[("no_cbf", tm)]["min_clearance"])
-        assert robust[("no_cbf", tm)]["completed"] is True
+        assert all(c < 0.0 for c in robust[("no_filter", tm)]["min_clearance"])
+        assert robust[("no_filter", tm)]["completed"] is True
         inflex = robust[("inflexible", tm)]
         assert inflex["completed"] is False
         assert "bound_violation" in inflex["failure"]["kind"]
@@ -460,4 +471,4 @@ def _reject(value: str) -> float:
 
 def test_progress_bar_on_stderr(cli_run: tuple[int, Path, str, str]) -> None:
     _, _, _, stderr = cli_run
-    assert "\r[" in stderr and "done" in stderr
+    assert "\r" not in stderr and "done" in stderr  # stderr is not a terminal here

@@ -268,7 +268,7 @@ class CpuHog:
 
 
 def hil_cli(out: Path, *args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "safetrack.cli_lcm", "hil", "--out", str(out),
+    return subprocess.run([sys.executable, "-m", "safetrack.cli.lab", "hil", "--out", str(out),
                            "--quiet", "--no-plots", "--lcm-url", udpm_url(free_udpm_port()),
                            *args], capture_output=True, text=True, timeout=600)
 

@@ -63,7 +63,7 @@ def reference(utime: int) -> bytes:
 def write(harness: str, name: str, data: bytes) -> None:
     d = ROOT / harness
     d.mkdir(parents=True, exist_ok=True)
-    (d / name).write_bytes(data)
+    (d / f"{name}.bin").write_bytes(data)
 
 
 def small(v: float) -> bytes:

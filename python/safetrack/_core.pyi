@@ -1769,7 +1769,7 @@ class Controller:
         pose: numpy.typing.ArrayLike,
         p_d: numpy.typing.ArrayLike,
         v_d: numpy.typing.ArrayLike,
-        obstacles: collections.abc.Sequence[Obstacle],
+        obstacles: typing.Any,
         dt: typing.SupportsFloat | typing.SupportsIndex,
     ) -> Command:
         """

@@ -466,7 +466,8 @@ def test_second_publisher_is_detected_and_stops_the_robot(bridge: Callable[..., 
     st = b.settle()
     assert st.source_conflicts >= 1
     assert st.pose_publishers == 2
-    assert bridge_bits(st.status) & BITS["multiple_sources"]
+    # (the last status may be a watchdog one once the poses stop)
+    assert any(bridge_bits(s.status) & BITS["multiple_sources"] for s in b.statuses)
     t_stop = time.perf_counter()
     after = b.stream(120)
     back = [t for t, c in b.commands if t > t_stop and int(c.utime) in set(after)

@@ -1,6 +1,8 @@
 # safetrack-bridge (the LCM bridge) and the LCM message types generated from lcm_types/*.lcm:
-#   C++ headers <safetrack/<type>.hpp> in the build tree (for the bridge and its tests), and the
-#   Python package safetrack.lcmtypes (installed into the wheel when built by scikit-build-core).
+#   C++ headers <safetrack_msgs/<type>.hpp> (LCM package safetrack_msgs, so that another team's
+#   lcm-gen output never shadows the Python package safetrack), and the Python package
+#   safetrack.lcmtypes. Both, with the .lcm files, are installed by the wheel and by
+#   `cmake --install` (see the end of this file); a jar for lcm-spy is built when a JDK is found.
 #
 # Needs the PyPI wheel lcm (headers, liblcm, lcm-gen and a CMake config under site-packages;
 # found through ${Python_EXECUTABLE}) and toml++ (Debian: libtomlplusplus-dev; used header-only).
@@ -59,18 +61,18 @@ set(SAFETRACK_LCM_TYPES "")
 foreach(f IN LISTS SAFETRACK_LCM_FILES)
   file(STRINGS "${f}" _pkg REGEX "^[ \t]*package[ \t]+[A-Za-z0-9_.]+[ \t]*;")
   string(REGEX REPLACE "^[ \t]*package[ \t]+([A-Za-z0-9_.]+).*" "\\1" _pkg "${_pkg}")
-  if(NOT _pkg STREQUAL "safetrack")
-    message(FATAL_ERROR "safetrack: ${f}: package must be `safetrack`, is `${_pkg}`")
+  if(NOT _pkg STREQUAL "safetrack_msgs")
+    message(FATAL_ERROR "safetrack: ${f}: package must be `safetrack_msgs`, is `${_pkg}`")
   endif()
   file(STRINGS "${f}" _structs REGEX "^[ \t]*struct[ \t]+[A-Za-z0-9_]+")
   foreach(s IN LISTS _structs)
     string(REGEX REPLACE "^[ \t]*struct[ \t]+([A-Za-z0-9_]+).*" "\\1" _name "${s}")
     list(APPEND SAFETRACK_LCM_TYPES "${_name}")
-    list(APPEND _cpp_out "${SAFETRACK_LCMGEN_DIR}/cpp/safetrack/${_name}.hpp")
-    list(APPEND _py_out "${SAFETRACK_LCMGEN_DIR}/python/safetrack/_lcm/safetrack/${_name}.py")
+    list(APPEND _cpp_out "${SAFETRACK_LCMGEN_DIR}/cpp/safetrack_msgs/${_name}.hpp")
+    list(APPEND _py_out "${SAFETRACK_LCMGEN_DIR}/python/safetrack/_lcm/safetrack_msgs/${_name}.py")
   endforeach()
 endforeach()
-list(APPEND _py_out "${SAFETRACK_LCMGEN_DIR}/python/safetrack/_lcm/safetrack/__init__.py"
+list(APPEND _py_out "${SAFETRACK_LCMGEN_DIR}/python/safetrack/_lcm/safetrack_msgs/__init__.py"
                     "${SAFETRACK_LCMGEN_DIR}/python/safetrack/_lcm/__init__.py")
 
 add_custom_command(
@@ -80,7 +82,7 @@ add_custom_command(
   DEPENDS ${SAFETRACK_LCM_FILES}
   COMMENT "lcm-gen: C++ types of lcm_types/*.lcm"
   VERBATIM)
-# lcm-gen's Python modules import their package absolutely (`import safetrack._lcm.safetrack`),
+# lcm-gen's Python modules import their package absolutely (`import safetrack._lcm.safetrack_msgs`),
 # so they are generated under that prefix; safetrack/lcmtypes re-exports them.
 add_custom_command(
   OUTPUT ${_py_out}
@@ -94,7 +96,7 @@ add_custom_command(
 set(SAFETRACK_LCM_PY_IMPORTS "")
 set(SAFETRACK_LCM_PY_ALL "")
 foreach(t IN LISTS SAFETRACK_LCM_TYPES)
-  string(APPEND SAFETRACK_LCM_PY_IMPORTS "from safetrack._lcm.safetrack.${t} import ${t}\n")
+  string(APPEND SAFETRACK_LCM_PY_IMPORTS "from safetrack._lcm.safetrack_msgs.${t} import ${t}\n")
   string(APPEND SAFETRACK_LCM_PY_ALL "\"${t}\", ")
 endforeach()
 configure_file(lcmtypes_init.py.in "${SAFETRACK_LCMGEN_DIR}/python/safetrack/lcmtypes/__init__.py" @ONLY)
@@ -142,6 +144,15 @@ execute_process(
 execute_process(
   COMMAND "${Python_EXECUTABLE}" -c "import sys; print(f'python{sys.version_info[0]}.{sys.version_info[1]}')"
   OUTPUT_VARIABLE _safetrack_pyver ERROR_QUIET OUTPUT_STRIP_TRAILING_WHITESPACE)
+# --config NAME finds the shipped scenarios (bridge_main.cpp, resolve_config).
+if(_safetrack_rel_rc EQUAL 0 AND _safetrack_rel_platlib)
+  target_compile_definitions(safetrack-bridge PRIVATE
+    SAFETRACK_REL_PLATLIB="${_safetrack_rel_platlib}")
+endif()
+if(NOT DEFINED SKBUILD)
+  target_compile_definitions(safetrack-bridge PRIVATE
+    SAFETRACK_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/python/safetrack/data")
+endif()
 set(_safetrack_rpath "")
 if(_safetrack_rel_rc EQUAL 0 AND _safetrack_rel_platlib)
   list(APPEND _safetrack_rpath "$ORIGIN/${_safetrack_rel_platlib}/lib")
@@ -158,16 +169,59 @@ list(REMOVE_DUPLICATES _safetrack_rpath)
 set_target_properties(safetrack-bridge PROPERTIES INSTALL_RPATH "${_safetrack_rpath}")
 message(STATUS "safetrack: safetrack-bridge install RPATH: ${_safetrack_rpath}")
 
+# ------------------------------------------------------------------------ jar for lcm-spy ---
+# Built when a JDK is found and the lcm wheel ships lcm.jar: lcm-spy then decodes the messages
+# (`lcm-spy --lcm-url ... -cp safetrack_msgs.jar` or CLASSPATH).
+set(SAFETRACK_LCM_JAR "")
+find_package(Java COMPONENTS Development QUIET)
+set(_safetrack_lcm_jar_dep "${SAFETRACK_LCM_SITE}/share/java/lcm.jar")
+if(Java_JAVAC_EXECUTABLE AND Java_JAR_EXECUTABLE AND EXISTS "${_safetrack_lcm_jar_dep}")
+  set(_java "${SAFETRACK_LCMGEN_DIR}/java")
+  set(SAFETRACK_LCM_JAR "${SAFETRACK_LCMGEN_DIR}/safetrack_msgs.jar")
+  set(_java_src "")
+  foreach(t IN LISTS SAFETRACK_LCM_TYPES)
+    list(APPEND _java_src "${_java}/src/safetrack_msgs/${t}.java")
+  endforeach()
+  add_custom_command(
+    OUTPUT "${SAFETRACK_LCM_JAR}"
+    COMMAND "${CMAKE_COMMAND}" -E rm -rf "${_java}"
+    COMMAND "${CMAKE_COMMAND}" -E make_directory "${_java}/src" "${_java}/classes"
+    COMMAND lcm-gen --java --jpath "${_java}/src" ${SAFETRACK_LCM_FILES}
+    COMMAND "${Java_JAVAC_EXECUTABLE}" -nowarn -cp "${_safetrack_lcm_jar_dep}"
+            -d "${_java}/classes" ${_java_src}
+    COMMAND "${Java_JAR_EXECUTABLE}" cf "${SAFETRACK_LCM_JAR}" -C "${_java}/classes" .
+    DEPENDS ${SAFETRACK_LCM_FILES}
+    COMMENT "lcm-gen --java + javac: ${SAFETRACK_LCM_JAR} (for lcm-spy)"
+    VERBATIM)
+  add_custom_target(safetrack_lcm_jar ALL DEPENDS "${SAFETRACK_LCM_JAR}")
+  message(STATUS "safetrack: building safetrack_msgs.jar for lcm-spy (${Java_JAVAC_EXECUTABLE})")
+else()
+  message(STATUS "safetrack: no JDK (javac, jar) or no lcm.jar: safetrack_msgs.jar not built")
+endif()
+
 # ------------------------------------------------------------------------------- install ---
+# The message types for other teams: the .lcm files, the generated C++ headers
+# <safetrack_msgs/TYPE.hpp> and, with a JDK, the jar.
 if(DEFINED SKBUILD)
-  # On PATH after `pip install .`; the Python types go into the wheel's safetrack package.
+  # On PATH after `pip install .`; the Python types go into the wheel's safetrack package, the
+  # .lcm files and the jar into safetrack/lcm_types, the headers into safetrack/include
+  # (safetrack.lcmtypes.LCM_DIR, INCLUDE_DIR, JAR).
   install(TARGETS safetrack-bridge DESTINATION "${SKBUILD_SCRIPTS_DIR}")
   install(DIRECTORY "${SAFETRACK_LCMGEN_DIR}/python/safetrack/_lcm" DESTINATION safetrack
           FILES_MATCHING PATTERN "*.py")
   install(FILES "${SAFETRACK_LCMGEN_DIR}/python/safetrack/lcmtypes/__init__.py"
           DESTINATION safetrack/lcmtypes)
+  install(FILES ${SAFETRACK_LCM_FILES} ${SAFETRACK_LCM_JAR} DESTINATION safetrack/lcm_types)
+  install(DIRECTORY "${SAFETRACK_LCMGEN_DIR}/cpp/safetrack_msgs" DESTINATION safetrack/include
+          FILES_MATCHING PATTERN "*.hpp")
 else()
   install(TARGETS safetrack-bridge RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}")
+  install(FILES ${SAFETRACK_LCM_FILES} DESTINATION "${CMAKE_INSTALL_DATADIR}/safetrack/lcm_types")
+  install(DIRECTORY "${SAFETRACK_LCMGEN_DIR}/cpp/safetrack_msgs"
+          DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}" FILES_MATCHING PATTERN "*.hpp")
+  if(SAFETRACK_LCM_JAR)
+    install(FILES "${SAFETRACK_LCM_JAR}" DESTINATION "${CMAKE_INSTALL_DATADIR}/java")
+  endif()
 endif()
 
 # ---------------------------------------------------------------------------------- fuzzing ---

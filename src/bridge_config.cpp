@@ -32,6 +32,8 @@ std::size_t BridgeConfig::tracked_count() const {
 namespace {
 
 constexpr const char* kBasePreset = "paper";
+//! The preset used when none is named, if the file defines it (safetrack.scenarios.DEFAULT_PRESET).
+constexpr const char* kDefaultPreset = "robust";
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 std::string fmt(double v) {
@@ -630,6 +632,9 @@ BridgeConfig parse_config(std::string_view text, const std::string& source, cons
   check_lcm(rd, c);
 
   // Effective controller parameters: [controller], then the preset, then the method.
+  if (c.preset.empty())
+    c.preset = std::find(c.presets.begin(), c.presets.end(), kDefaultPreset) != c.presets.end()
+                   ? kDefaultPreset : kBasePreset;
   if (std::find(c.presets.begin(), c.presets.end(), c.preset) == c.presets.end())
     rd.fail(ov.preset ? "--preset" : "lcm.preset",
             "preset \"" + c.preset + "\" is unknown; available: " + join(c.presets));

@@ -18,7 +18,7 @@
 //!   rate_hz            = 1 / scenario.dt   fixed-rate step rate, and the rate of the zero
 //!                                    commands published while not controlling
 //!   watchdog_timeout   = 0.05        [s] no valid robot pose for longer -> zero commands
-//!   preset             = "paper"     "paper" is [controller] itself, others [presets.<name>]
+//!   preset             = ""          "" = "robust" if the file has it, else "paper" ([controller])
 //!   method             = ""          overrides the preset's method when not empty
 //!   reference_source   = "config"    [reference] of the file, or "stream" (reference_t samples)
 //!   reference_timeout  = 0.5         [s] stream only: a sample older than this -> zero command
@@ -98,12 +98,12 @@ const char* name(AfterFinal a) noexcept;
 const char* name(WheelType w) noexcept;
 
 struct Channels {
-  std::string mocap_frame = "MOCAP";        //!< safetrack.mocap_frame_t
-  std::string mocap_pose = "MOCAP_POSE";    //!< safetrack.mocap_pose_t (one body per message)
-  std::string obstacles = "OBSTACLES";      //!< safetrack.obstacle_set_t (untracked obstacles)
-  std::string reference = "REFERENCE";      //!< safetrack.reference_t (reference_source=stream)
-  std::string command = "WHEEL_COMMAND";    //!< published safetrack.wheel_command_t
-  std::string status = "CONTROLLER_STATUS"; //!< published safetrack.controller_status_t
+  std::string mocap_frame = "MOCAP";        //!< safetrack_msgs.mocap_frame_t
+  std::string mocap_pose = "MOCAP_POSE";    //!< safetrack_msgs.mocap_pose_t (one body per message)
+  std::string obstacles = "OBSTACLES";      //!< safetrack_msgs.obstacle_set_t (untracked obstacles)
+  std::string reference = "REFERENCE";      //!< safetrack_msgs.reference_t (reference_source=stream)
+  std::string command = "WHEEL_COMMAND";    //!< published safetrack_msgs.wheel_command_t
+  std::string status = "CONTROLLER_STATUS"; //!< published safetrack_msgs.controller_status_t
 };
 
 struct ObstacleConfig {
@@ -145,7 +145,9 @@ struct BridgeConfig {
   Mode mode = Mode::on_pose;
   double rate_hz = 100.0;
   double watchdog_timeout = 0.05;
-  std::string preset = "paper";
+  //! "" (the default) = "robust" when the file defines it, else "paper" ([controller]): the
+  //! same default preset as safetrack simulate, hil and campaign (safetrack.scenarios).
+  std::string preset;
   std::string method;  //!< "" = the preset's
   ReferenceSource reference_source = ReferenceSource::config;
   double reference_timeout = 0.5;

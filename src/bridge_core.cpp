@@ -9,10 +9,10 @@
 #include <exception>
 
 #include "alloc_counter.hpp"
-#include "safetrack/mocap_frame_t.hpp"  // lcm-gen'd: the fingerprints of the input types
-#include "safetrack/mocap_pose_t.hpp"
-#include "safetrack/obstacle_set_t.hpp"
-#include "safetrack/reference_t.hpp"
+#include "safetrack_msgs/mocap_frame_t.hpp"  // lcm-gen'd: the fingerprints of the input types
+#include "safetrack_msgs/mocap_pose_t.hpp"
+#include "safetrack_msgs/obstacle_set_t.hpp"
+#include "safetrack_msgs/reference_t.hpp"
 #include "safetrack/status.hpp"
 #include "safetrack/wheels.hpp"
 
@@ -88,10 +88,10 @@ BridgeCore::BridgeCore(const BridgeConfig& config, Transport& transport)
       reference_timeout_us_(seconds_to_us(config.reference_timeout)),
       obstacle_timeout_us_(seconds_to_us(config.obstacle_timeout)),
       command_expiry_us_(seconds_to_us(config.command_expiry)),
-      hash_frame_(safetrack::mocap_frame_t::getHash()),
-      hash_pose_(safetrack::mocap_pose_t::getHash()),
-      hash_obstacles_(safetrack::obstacle_set_t::getHash()),
-      hash_reference_(safetrack::reference_t::getHash()) {
+      hash_frame_(safetrack_msgs::mocap_frame_t::getHash()),
+      hash_pose_(safetrack_msgs::mocap_pose_t::getHash()),
+      hash_obstacles_(safetrack_msgs::obstacle_set_t::getHash()),
+      hash_reference_(safetrack_msgs::reference_t::getHash()) {
   if (period_ <= Clock::duration::zero()) period_ = Clock::duration(1);
   robot_gate_.window_us = input_gate_.window_us = std::max<std::int64_t>(1, seconds_to_us(config.time_window));
   robot_gate_.resync_after = input_gate_.resync_after = std::max(2, config.resync_after);
@@ -551,7 +551,7 @@ void BridgeCore::publish(std::uint32_t st, double u, double w, const double* spe
   resynced_ = false;
   const Clock::time_point done = transport_.now();
 
-  safetrack::controller_status_t& s = status_;
+  safetrack_msgs::controller_status_t& s = status_;
   s.utime = cmd_.utime;
   s.seq = seq;
   s.t = with_diagnostics ? t_last_ : (started_ && have_pose_ ? controller_time(pose_.utime) : 0.0);

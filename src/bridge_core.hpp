@@ -62,8 +62,8 @@
 #include "bridge_input.hpp"
 #include "bridge_wire.hpp"
 #include "safetrack/controller.hpp"
-#include "safetrack/controller_status_t.hpp"  // lcm-gen'd (build tree)
-#include "safetrack/wheel_command_t.hpp"
+#include "safetrack_msgs/controller_status_t.hpp"  // lcm-gen'd (build tree)
+#include "safetrack_msgs/wheel_command_t.hpp"
 
 namespace safetrack_bridge {
 
@@ -85,6 +85,28 @@ inline constexpr std::uint32_t zero_command =
     waiting | watchdog | reset_failed | reference_stale | finished | shutdown | multiple_sources;
 }  // namespace bridge_status
 inline constexpr int kBridgeShift = 16;
+// The same bits are published as constants of the message type (lcm_types/wheel_command_t.lcm),
+// for the robot's firmware and for Python; they must agree.
+static_assert(safetrack_msgs::wheel_command_t::BRIDGE_WAITING ==
+              static_cast<std::int32_t>(bridge_status::waiting << kBridgeShift));
+static_assert(safetrack_msgs::wheel_command_t::BRIDGE_WATCHDOG ==
+              static_cast<std::int32_t>(bridge_status::watchdog << kBridgeShift));
+static_assert(safetrack_msgs::wheel_command_t::BRIDGE_RESET_FAILED ==
+              static_cast<std::int32_t>(bridge_status::reset_failed << kBridgeShift));
+static_assert(safetrack_msgs::wheel_command_t::BRIDGE_OBSTACLE_STALE ==
+              static_cast<std::int32_t>(bridge_status::obstacle_stale << kBridgeShift));
+static_assert(safetrack_msgs::wheel_command_t::BRIDGE_REFERENCE_STALE ==
+              static_cast<std::int32_t>(bridge_status::reference_stale << kBridgeShift));
+static_assert(safetrack_msgs::wheel_command_t::BRIDGE_FINISHED ==
+              static_cast<std::int32_t>(bridge_status::finished << kBridgeShift));
+static_assert(safetrack_msgs::wheel_command_t::BRIDGE_SHUTDOWN ==
+              static_cast<std::int32_t>(bridge_status::shutdown << kBridgeShift));
+static_assert(safetrack_msgs::wheel_command_t::BRIDGE_RESUMED ==
+              static_cast<std::int32_t>(bridge_status::resumed << kBridgeShift));
+static_assert(safetrack_msgs::wheel_command_t::BRIDGE_MULTIPLE_SOURCES ==
+              static_cast<std::int32_t>(bridge_status::multiple_sources << kBridgeShift));
+static_assert(safetrack_msgs::wheel_command_t::BRIDGE_RESYNCED ==
+              static_cast<std::int32_t>(bridge_status::resynced << kBridgeShift));
 
 //! Yaw [rad] of a quaternion (w, x, y, z): atan2(2 (w z + x y), w^2 + x^2 - y^2 - z^2), which
 //! equals atan2(2 (w z + x y), 1 - 2 (y^2 + z^2)) for a unit quaternion and does not depend on
@@ -186,8 +208,8 @@ class BridgeCore {
 
   const Counters& counters() const noexcept { return counters_; }
   const safetrack::Controller& controller() const noexcept { return controller_; }
-  const safetrack::wheel_command_t& last_command() const noexcept { return cmd_; }
-  const safetrack::controller_status_t& last_status() const noexcept { return status_; }
+  const safetrack_msgs::wheel_command_t& last_command() const noexcept { return cmd_; }
+  const safetrack_msgs::controller_status_t& last_status() const noexcept { return status_; }
   bool running() const noexcept { return started_ && have_pose_ && !tripped_; }
   bool tripped() const noexcept { return tripped_; }
   bool started() const noexcept { return started_; }
@@ -276,8 +298,8 @@ class BridgeCore {
   std::int64_t alloc_base_ = 0;
 
   // Outgoing messages and their encode buffers (sized once).
-  safetrack::wheel_command_t cmd_;
-  safetrack::controller_status_t status_;
+  safetrack_msgs::wheel_command_t cmd_;
+  safetrack_msgs::controller_status_t status_;
   std::vector<std::uint8_t> cmd_buf_, status_buf_;
   Counters counters_;
   char line_[512];

@@ -17,9 +17,12 @@
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
+#include <filesystem>
 #include <iostream>
 #include <optional>
 #include <string>
+#include <system_error>
+#include <vector>
 
 #include <lcm/lcm-cpp.hpp>
 
@@ -34,6 +37,30 @@ namespace {
 
 constexpr int kExitUsage = 2;
 
+//! --config NAME (no '/', no .toml) names a shipped scenario: the package's data directory next
+//! to this executable in an installed environment (SAFETRACK_REL_PLATLIB: site-packages relative
+//! to the scripts directory), else the source tree's (a build tree). Anything else is a path.
+std::string resolve_config(const std::string& arg) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const bool is_name = arg.find('/') == std::string::npos &&
+                       !(arg.size() >= 5 && arg.compare(arg.size() - 5, 5, ".toml") == 0);
+  if (!is_name || fs::exists(arg, ec)) return arg;
+  std::vector<fs::path> dirs;
+#ifdef SAFETRACK_REL_PLATLIB
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) dirs.push_back(exe.parent_path() / SAFETRACK_REL_PLATLIB / "safetrack" / "data");
+#endif
+#ifdef SAFETRACK_SOURCE_DATA_DIR
+  dirs.emplace_back(SAFETRACK_SOURCE_DATA_DIR);
+#endif
+  for (const fs::path& d : dirs) {
+    const fs::path f = d / (arg + ".toml");
+    if (fs::is_regular_file(f, ec)) return f.lexically_normal().string();
+  }
+  return arg;  // load_config reports it, naming the argument
+}
+
 const char* const kUsage =
     "usage: safetrack-bridge --config FILE [options]\n"
     "\n"
@@ -42,7 +69,8 @@ const char* const kUsage =
     "python/safetrack/data/*.toml) with the bridge's settings in its [lcm] table.\n"
     "\n"
     "options:\n"
-    "  --config FILE      scenario TOML file (required)\n"
+    "  --config FILE      scenario TOML file, or the name of a shipped one (paper,\n"
+    "                     experiment); required\n"
     "  --lcm-url URL      LCM provider, e.g. udpm://239.255.76.67:7667?ttl=0 (overrides lcm.url)\n"
     "  --preset NAME      controller preset: paper ([controller]) or a [presets.NAME] table\n"
     "  --method NAME      proposed | inflexible | no_filter (overrides the preset's method)\n"
@@ -262,7 +290,7 @@ int main(int argc, char** argv) {
 
   sb::BridgeConfig config;
   try {
-    config = sb::load_config(opt.config, opt.overrides);
+    config = sb::load_config(resolve_config(opt.config), opt.overrides);
   } catch (const sb::ConfigError& e) {
     std::fprintf(stderr, "safetrack-bridge: configuration error: %s\n", e.what());
     return kExitUsage;

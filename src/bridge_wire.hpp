@@ -93,7 +93,7 @@ class Reader {
   std::size_t pos_ = 0;
 };
 
-//! One body of safetrack.mocap_pose_t (the name views the packet: valid while it lives).
+//! One body of safetrack_msgs.mocap_pose_t (the name views the packet: valid while it lives).
 struct BodySample {
   std::int64_t utime = 0;
   std::int64_t seq = 0;
@@ -108,7 +108,7 @@ inline bool read_body(Reader& r, BodySample& b) noexcept {
          r.f64s(b.orientation, 4) && r.boolean(b.valid);
 }
 
-//! safetrack.mocap_frame_t into bodies[0, capacity); *count bodies. False: reject the packet.
+//! safetrack_msgs.mocap_frame_t into bodies[0, capacity); *count bodies. False: reject the packet.
 inline bool decode_mocap_frame(const void* data, std::size_t size, std::int64_t hash,
                                std::int64_t& utime, std::int64_t& seq, BodySample* bodies,
                                int capacity, int& count) noexcept {
@@ -123,14 +123,14 @@ inline bool decode_mocap_frame(const void* data, std::size_t size, std::int64_t 
   return true;
 }
 
-//! safetrack.mocap_pose_t. False: reject the packet.
+//! safetrack_msgs.mocap_pose_t. False: reject the packet.
 inline bool decode_mocap_pose(const void* data, std::size_t size, std::int64_t hash,
                               BodySample& body) noexcept {
   Reader r(data, size);
   return r.fingerprint(hash) && read_body(r, body) && r.at_end();
 }
 
-//! One safetrack.obstacle_t.
+//! One safetrack_msgs.obstacle_t.
 struct ObstacleSample {
   std::string_view name;
   double position[2] = {0, 0};
@@ -138,7 +138,7 @@ struct ObstacleSample {
   double radius = 0, margin = 0, beta = 0;
 };
 
-//! safetrack.obstacle_set_t: the first `capacity` obstacles are stored; `count` is the number in
+//! safetrack_msgs.obstacle_set_t: the first `capacity` obstacles are stored; `count` is the number in
 //! the message (may exceed capacity: the caller decides). False: reject the packet.
 inline bool decode_obstacle_set(const void* data, std::size_t size, std::int64_t hash,
                                 std::int64_t& utime, ObstacleSample* out, int capacity,
@@ -158,7 +158,7 @@ inline bool decode_obstacle_set(const void* data, std::size_t size, std::int64_t
   return true;
 }
 
-//! safetrack.reference_t.
+//! safetrack_msgs.reference_t.
 struct ReferenceSampleMsg {
   std::int64_t utime = 0;
   double position[2] = {0, 0};

@@ -147,10 +147,16 @@ class Scenario:
         out.method = method_from_name(method)
         return out
 
+    def default_preset(self) -> str:
+        """:data:`DEFAULT_PRESET` when this file defines it, else ``"paper"`` (its [controller]):
+        the preset every tool uses when none is named."""
+        return DEFAULT_PRESET if DEFAULT_PRESET in self.presets else BASE_PRESET
+
     def simulate(
-        self, preset: str = DEFAULT_PRESET, method: str | Method = "proposed", **overrides: Any
+        self, preset: str | None = None, method: str | Method = "proposed", **overrides: Any
     ) -> Any:
-        """Run this scenario with preset ``preset`` and return the ``SimulationResult``.
+        """Run this scenario with preset ``preset`` (default: :meth:`default_preset`) and return
+        the ``SimulationResult``.
 
         ``overrides`` are simulation options (``dt``, ``t_final``, ``t0``, ``integrator``,
         ``substeps``, ``record_every``, ``stop_on``; default: the scenario's) or fields of
@@ -160,7 +166,7 @@ class Scenario:
         """
         from ._core import simulate as _simulate
 
-        params = self.preset(preset, method)
+        params = self.preset(self.default_preset() if preset is None else preset, method)
         options: dict[str, Any] = {"t0": self.t0, "t_final": self.t_final, "dt": self.dt}
         for key, value in overrides.items():
             if key in SIMULATION_OPTIONS:

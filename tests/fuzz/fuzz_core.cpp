@@ -13,10 +13,10 @@
 #include "bridge_config.hpp"
 #include "bridge_core.hpp"
 #include "fuzz_common.hpp"
-#include "safetrack/mocap_frame_t.hpp"
-#include "safetrack/obstacle_set_t.hpp"
-#include "safetrack/reference_t.hpp"
-#include "safetrack/wheel_command_t.hpp"
+#include "safetrack_msgs/mocap_frame_t.hpp"
+#include "safetrack_msgs/obstacle_set_t.hpp"
+#include "safetrack_msgs/reference_t.hpp"
+#include "safetrack_msgs/wheel_command_t.hpp"
 
 namespace sb = safetrack_bridge;
 
@@ -34,7 +34,7 @@ class Transport final : public sb::Transport {
   const sb::BridgeConfig* cfg = nullptr;
   void publish(const std::string& channel, const std::uint8_t* data, std::size_t size) noexcept override {
     if (channel != cfg->channels.command) return;
-    safetrack::wheel_command_t c;
+    safetrack_msgs::wheel_command_t c;
     if (c.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size)) fail("command does not decode", 0);
     if (!std::isfinite(c.u) || !std::isfinite(c.w)) fail("non-finite command", c.u);
     if (std::abs(c.u) > cfg->params.u_max + 1e-9) fail("|u| above u_max", c.u);
@@ -95,11 +95,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         const std::uint8_t how = in.u8();
         utime = (how & 1) ? in.i64() : utime + 8333 + (how >> 4);
         seq = (how & 2) ? in.i64() : seq + 1;
-        safetrack::mocap_frame_t f;
+        safetrack_msgs::mocap_frame_t f;
         f.utime = utime;
         f.seq = seq;
         for (const char* name : {"robot", "walker"}) {
-          safetrack::mocap_pose_t b;
+          safetrack_msgs::mocap_pose_t b;
           b.utime = (how & 4) ? 0 : utime;
           b.seq = seq;
           b.body = name;
@@ -120,11 +120,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         break;
       }
       case 5: {  // an obstacle set
-        safetrack::obstacle_set_t s;
+        safetrack_msgs::obstacle_set_t s;
         s.utime = (in.u8() & 1) ? in.i64() : utime;
         const int n = in.u8() % 9;
         for (int i = 0; i < n; ++i) {
-          safetrack::obstacle_t o;
+          safetrack_msgs::obstacle_t o;
           o.name = "o";
           o.position[0] = in.f64();
           o.position[1] = in.f64();
@@ -141,7 +141,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         break;
       }
       case 6: {  // a reference sample
-        safetrack::reference_t r;
+        safetrack_msgs::reference_t r;
         r.utime = (in.u8() & 1) ? in.i64() : utime;
         r.position[0] = in.f64() + 0.4;
         r.position[1] = in.f64() - 0.2;

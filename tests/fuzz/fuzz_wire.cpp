@@ -14,10 +14,10 @@
 #include <vector>
 
 #include "bridge_wire.hpp"
-#include "safetrack/mocap_frame_t.hpp"
-#include "safetrack/mocap_pose_t.hpp"
-#include "safetrack/obstacle_set_t.hpp"
-#include "safetrack/reference_t.hpp"
+#include "safetrack_msgs/mocap_frame_t.hpp"
+#include "safetrack_msgs/mocap_pose_t.hpp"
+#include "safetrack_msgs/obstacle_set_t.hpp"
+#include "safetrack_msgs/reference_t.hpp"
 
 namespace w = safetrack_bridge::wire;
 
@@ -30,7 +30,7 @@ constexpr int kCapacity = 16;
   std::abort();
 }
 bool same(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
-bool same_body(const w::BodySample& a, const safetrack::mocap_pose_t& b) {
+bool same_body(const w::BodySample& a, const safetrack_msgs::mocap_pose_t& b) {
   if (a.utime != b.utime || a.seq != b.seq || a.body != std::string_view(b.body) ||
       a.valid != (b.valid != 0))
     return false;
@@ -121,10 +121,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   std::vector<std::uint8_t> pkt(data + 1, data + size);
   std::int64_t hash = 0;
   switch (type) {
-    case 0: hash = safetrack::mocap_frame_t::getHash(); break;
-    case 1: hash = safetrack::mocap_pose_t::getHash(); break;
-    case 2: hash = safetrack::obstacle_set_t::getHash(); break;
-    default: hash = safetrack::reference_t::getHash(); break;
+    case 0: hash = safetrack_msgs::mocap_frame_t::getHash(); break;
+    case 1: hash = safetrack_msgs::mocap_pose_t::getHash(); break;
+    case 2: hash = safetrack_msgs::obstacle_set_t::getHash(); break;
+    default: hash = safetrack_msgs::reference_t::getHash(); break;
   }
   if ((data[0] & 4) == 0 && pkt.size() >= 8)
     for (int i = 0; i < 8; ++i) pkt[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(static_cast<std::uint64_t>(hash) >> (56 - 8 * i));
@@ -156,7 +156,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       if (ours) fail("frame accepted with a count that cannot fit the packet");
       return 0;
     }
-    safetrack::mocap_frame_t m;
+    safetrack_msgs::mocap_frame_t m;
     const bool theirs = lcm_decode(m, p, n);
     if (ours) {
       if (!theirs) fail("frame: bridge accepts, lcm-gen rejects");
@@ -169,7 +169,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   } else if (type == 1) {
     w::BodySample b;
     const bool ours = w::decode_mocap_pose(p, n, hash, b);
-    safetrack::mocap_pose_t m;
+    safetrack_msgs::mocap_pose_t m;
     const bool theirs = lcm_decode(m, p, n);
     if (ours) {
       if (!theirs) fail("pose: bridge accepts, lcm-gen rejects");
@@ -188,7 +188,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       if (ours) fail("obstacle set accepted with a count that cannot fit the packet");
       return 0;
     }
-    safetrack::obstacle_set_t m;
+    safetrack_msgs::obstacle_set_t m;
     const bool theirs = lcm_decode(m, p, n);
     if (ours) {
       if (!theirs) fail("obstacles: bridge accepts, lcm-gen rejects");
@@ -208,7 +208,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   } else {
     w::ReferenceSampleMsg r;
     const bool ours = w::decode_reference(p, n, hash, r);
-    safetrack::reference_t m;
+    safetrack_msgs::reference_t m;
     const bool theirs = lcm_decode(m, p, n);
     if (ours != theirs) fail("reference: bridge and lcm-gen disagree");
     if (ours && (r.utime != m.utime || !same(r.position[0], m.position[0]) || !same(r.position[1], m.position[1]) ||

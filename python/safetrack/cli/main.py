@@ -30,6 +30,7 @@ from ..scenarios import (
     closest_approaches,
     get_scenario,
     list_scenarios,
+    load_scenario,
     scenario_path,
 )
 from . import lab
@@ -102,8 +103,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--scenario", default=None, metavar="NAME|FILE",
                      help=f"shipped scenario ({', '.join(list_scenarios())}) or TOML file "
                           "(default: paper)")
-    sim.add_argument("--preset", default=DEFAULT_PRESET,
-                     help=f"controller preset of the scenario (default: {DEFAULT_PRESET})")
+    sim.add_argument("--preset", default=None,
+                     help=f"controller preset of the scenario (default: {DEFAULT_PRESET} when "
+                          "the file defines it, else paper, its [controller])")
     sim.add_argument("--method", default="proposed", choices=METHOD_NAMES,
                      help="controller variant (default: proposed)")
     sim.add_argument("--out", type=Path, default=None,
@@ -216,6 +218,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.scenario_file is not None and args.scenario is not None:
         raise ValueError("give the scenario either as FILE or as --scenario, not both")
     name = args.scenario_file or args.scenario or "paper"
+    if args.preset is None:
+        args.preset = load_scenario(name).default_preset()
     scenario = get_scenario(name, args.method, args.preset)
     if args.dt is not None:
         scenario.dt = args.dt

@@ -1,9 +1,9 @@
 """Simulated robot and motion capture over LCM (``safetrack arena``).
 
-The arena stands in for the lab: it receives ``safetrack.wheel_command_t`` on the command
+The arena stands in for the lab: it receives ``safetrack_msgs.wheel_command_t`` on the command
 channel, integrates the robot's motion from the wheel speeds through the wheels' forward
-kinematics, and publishes what a motion-capture system would, ``safetrack.mocap_frame_t`` frames
-on the frame channel with the robot and the scenario's named obstacles as rigid bodies.
+kinematics, and publishes what a motion-capture system would, ``safetrack_msgs.mocap_frame_t``
+frames on the frame channel with the robot and the scenario's named obstacles as rigid bodies.
 
 Everything comes from the same scenario TOML as the bridge: the robot's start pose
 (``robot.initial_pose``), its wheels (``robot.wheels``), the obstacles (a moving one's centre is

@@ -1,13 +1,14 @@
 """Reading LCM logs of safetrack-bridge runs: decoding, summary and replay.
 
 :func:`read_log` decodes an ``lcm-logger`` file into numpy arrays: the bridge's telemetry
-(``safetrack.controller_status_t``), its wheel commands (``safetrack.wheel_command_t``) and the
-motion capture (``safetrack.mocap_frame_t`` frames or ``safetrack.mocap_pose_t`` samples), plus
-the arena's noiseless ``ARENA_TRUTH`` frames when present. A message is recognised by its type
-fingerprint, so any channel names work; when several channels carry the same type, the roles
-are picked by name (``CONTROLLER_STATUS``, ``WHEEL_COMMAND``, ``MOCAP``, ``MOCAP_POSE``,
-``ARENA_TRUTH``; override with ``channels={"mocap": "OPTITRACK", ...}``), else the busiest
-channel. Packets that do not decode (a wrong fingerprint, truncated) are counted, not fatal.
+(``safetrack_msgs.controller_status_t``), its wheel commands
+(``safetrack_msgs.wheel_command_t``) and the motion capture (``safetrack_msgs.mocap_frame_t``
+frames or ``safetrack_msgs.mocap_pose_t`` samples), plus the arena's noiseless ``ARENA_TRUTH``
+frames when present. A message is recognised by its type fingerprint, so any channel names work;
+when several channels carry the same type, the roles are picked by name (``CONTROLLER_STATUS``,
+``WHEEL_COMMAND``, ``MOCAP``, ``MOCAP_POSE``, ``ARENA_TRUTH``; override with
+``channels={"mocap": "OPTITRACK", ...}``), else the busiest channel. Packets that do not decode
+(a wrong fingerprint, truncated) are counted, not fatal.
 
 The figures of a log are drawn by :func:`safetrack.plotting.log.plot_log`.
 
@@ -31,18 +32,10 @@ from .shared import latency_summary, lcm_types
 
 PathLike = Union[str, "os.PathLike[str]"]
 
-#: Bridge status bits (``status >> 16``; bridge_core.hpp, namespace bridge_status).
+#: Bridge status bits (``status >> 16``; bridge_core.hpp, namespace bridge_status), from the
+#: BRIDGE_* constants of ``wheel_command_t`` (lcm_types/wheel_command_t.lcm).
 BRIDGE_BITS: dict[str, int] = {
-    "waiting": 1 << 0,
-    "watchdog": 1 << 1,
-    "reset_failed": 1 << 2,
-    "obstacle_stale": 1 << 3,
-    "reference_stale": 1 << 4,
-    "finished": 1 << 5,
-    "shutdown": 1 << 6,
-    "resumed": 1 << 7,
-    "multiple_sources": 1 << 8,
-    "resynced": 1 << 9,
+    name: bit >> 16 for name, bit in lcm_types().BRIDGE_BITS.items()
 }
 #: Bridge bits after which the command is zero (the status then carries counters only).
 BRIDGE_ZERO_COMMAND = sum(BRIDGE_BITS[k] for k in ("waiting", "watchdog", "reset_failed",

@@ -13,12 +13,12 @@
 
 #include "bridge_config.hpp"
 #include "bridge_core.hpp"
-#include "safetrack/controller_status_t.hpp"
-#include "safetrack/mocap_frame_t.hpp"
-#include "safetrack/mocap_pose_t.hpp"
-#include "safetrack/obstacle_set_t.hpp"
-#include "safetrack/reference_t.hpp"
-#include "safetrack/wheel_command_t.hpp"
+#include "safetrack_msgs/controller_status_t.hpp"
+#include "safetrack_msgs/mocap_frame_t.hpp"
+#include "safetrack_msgs/mocap_pose_t.hpp"
+#include "safetrack_msgs/obstacle_set_t.hpp"
+#include "safetrack_msgs/reference_t.hpp"
+#include "safetrack_msgs/wheel_command_t.hpp"
 
 namespace bt {
 
@@ -32,9 +32,9 @@ std::vector<std::uint8_t> encode(const T& m) {
   return b;
 }
 
-inline safetrack::mocap_pose_t body(const std::string& name, std::int64_t utime, double x, double y,
+inline safetrack_msgs::mocap_pose_t body(const std::string& name, std::int64_t utime, double x, double y,
                                     double yaw, bool valid = true) {
-  safetrack::mocap_pose_t p;
+  safetrack_msgs::mocap_pose_t p;
   p.utime = utime;
   p.seq = utime / 1000;
   p.body = name;
@@ -49,8 +49,8 @@ inline safetrack::mocap_pose_t body(const std::string& name, std::int64_t utime,
   return p;
 }
 
-inline safetrack::mocap_frame_t frame(std::int64_t utime, std::vector<safetrack::mocap_pose_t> bodies) {
-  safetrack::mocap_frame_t f;
+inline safetrack_msgs::mocap_frame_t frame(std::int64_t utime, std::vector<safetrack_msgs::mocap_pose_t> bodies) {
+  safetrack_msgs::mocap_frame_t f;
   f.utime = utime;
   f.seq = utime / 1000;
   f.nbodies = static_cast<std::int32_t>(bodies.size());
@@ -84,13 +84,13 @@ class FakeTransport : public sb::Transport {
     if (keep_logs) logs.emplace_back(line);
   }
 
-  safetrack::wheel_command_t command() const {
-    safetrack::wheel_command_t m;
+  safetrack_msgs::wheel_command_t command() const {
+    safetrack_msgs::wheel_command_t m;
     REQUIRE(m.decode(cmd_.data(), 0, static_cast<int>(cmd_len_)) == static_cast<int>(cmd_len_));
     return m;
   }
-  safetrack::controller_status_t status() const {
-    safetrack::controller_status_t m;
+  safetrack_msgs::controller_status_t status() const {
+    safetrack_msgs::controller_status_t m;
     REQUIRE(m.decode(status_.data(), 0, static_cast<int>(status_len_)) == static_cast<int>(status_len_));
     return m;
   }

@@ -38,7 +38,7 @@ struct Rig {
     }
     tr.clock = end;
   }
-  void send_frame(const safetrack::mocap_frame_t& f) {
+  void send_frame(const safetrack_msgs::mocap_frame_t& f) {
     const auto b = encode(f);
     core.on_mocap_frame(b.data(), b.size(), tr.clock);
   }
@@ -238,7 +238,7 @@ TEST_CASE("core: tracked obstacle velocity, waiting for it, stale") {
 
 TEST_CASE("core: streamed obstacle set adds obstacles; too many gives zero") {
   Rig r("time_window = 60", "");  // mocap time jumps ahead of the fake clock
-  safetrack::obstacle_set_t set;
+  safetrack_msgs::obstacle_set_t set;
   set.utime = utime_at(0);
   set.nobstacles = 1;
   set.obstacles.resize(1);
@@ -287,7 +287,7 @@ TEST_CASE("core: streamed reference: waiting, extrapolated, stale") {
   Rig r("reference_source = \"stream\"\nreference_timeout = 0.1");
   r.send_pose(0);
   CHECK(bridge_bits(r.tr.command().status) == bs::waiting);
-  safetrack::reference_t ref;
+  safetrack_msgs::reference_t ref;
   ref.utime = utime_at(0);
   ref.position[0] = 0.4;
   ref.position[1] = -0.2;
@@ -436,7 +436,7 @@ TEST_CASE("core: the loop allocates nothing after start-up") {
   auto nanpose = bt::body("robot", utime_at(700), std::nan(""), 0, 0);
   bad.push_back(encode(bt::frame(utime_at(700), {nanpose})));
   bad.push_back(std::vector<std::uint8_t>(37, 0xab));
-  safetrack::obstacle_set_t set;
+  safetrack_msgs::obstacle_set_t set;
   set.utime = utime_at(1);
   set.nobstacles = 2;
   set.obstacles.resize(2);

@@ -279,9 +279,9 @@ TEST_CASE("core: absurd obstacles and references are rejected, the command uncha
   for (int k = 0; k < 10; ++k) r.genuine(k);
   const std::int64_t implausible0 = r.core.counters().implausible;
   for (double radius : {1e300, 50.0}) {
-    safetrack::obstacle_set_t set;
+    safetrack_msgs::obstacle_set_t set;
     set.utime = kT0 + 100'000;
-    safetrack::obstacle_t o;
+    safetrack_msgs::obstacle_t o;
     o.name = "box";
     o.position[0] = 0.0;
     o.position[1] = -0.3;
@@ -301,7 +301,7 @@ TEST_CASE("core: absurd obstacles and references are rejected, the command uncha
 
   Rig s("reference_source = \"stream\"");
   auto ref = [&](std::int64_t utime, double x, double vx) {
-    safetrack::reference_t m;
+    safetrack_msgs::reference_t m;
     m.utime = utime;
     m.position[0] = x;
     m.position[1] = -0.2;
@@ -379,7 +379,7 @@ TEST_CASE("core: utimes at the int64 extremes do not overflow") {
   Rig r("reference_source = \"stream\"", "");
   const std::int64_t extremes[] = {kMin, kMin + 1, -1, 0, 1, kMax - 1, kMax};
   for (std::int64_t a : extremes) {
-    safetrack::reference_t m;
+    safetrack_msgs::reference_t m;
     m.utime = a;
     m.position[0] = 0.4;
     m.position[1] = -0.2;

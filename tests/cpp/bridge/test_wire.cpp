@@ -130,7 +130,7 @@ TEST_CASE("decoders: lcm-gen'd encodings round-trip") {
   std::vector<wire::BodySample> bodies(4);
   std::int64_t utime = 0, seq = 0;
   int n = -1;
-  REQUIRE(wire::decode_mocap_frame(bytes.data(), bytes.size(), safetrack::mocap_frame_t::getHash(), utime,
+  REQUIRE(wire::decode_mocap_frame(bytes.data(), bytes.size(), safetrack_msgs::mocap_frame_t::getHash(), utime,
                                    seq, bodies.data(), 4, n));
   CHECK(utime == 123456789);
   CHECK(seq == f.seq);
@@ -143,20 +143,20 @@ TEST_CASE("decoders: lcm-gen'd encodings round-trip") {
   CHECK(bodies[1].body == "a much longer rigid body name");
   CHECK_FALSE(bodies[1].valid);
   // Capacity 1 < 2 bodies: rejected as a whole.
-  CHECK_FALSE(wire::decode_mocap_frame(bytes.data(), bytes.size(), safetrack::mocap_frame_t::getHash(),
+  CHECK_FALSE(wire::decode_mocap_frame(bytes.data(), bytes.size(), safetrack_msgs::mocap_frame_t::getHash(),
                                        utime, seq, bodies.data(), 1, n));
   // The wrong type's fingerprint.
-  CHECK_FALSE(wire::decode_mocap_frame(bytes.data(), bytes.size(), safetrack::mocap_pose_t::getHash(),
+  CHECK_FALSE(wire::decode_mocap_frame(bytes.data(), bytes.size(), safetrack_msgs::mocap_pose_t::getHash(),
                                        utime, seq, bodies.data(), 4, n));
 
   const auto pose = bt::body("robot", 42, 1.0, 2.0, 0.3);
   const auto pb = encode(pose);
   wire::BodySample b;
-  REQUIRE(wire::decode_mocap_pose(pb.data(), pb.size(), safetrack::mocap_pose_t::getHash(), b));
+  REQUIRE(wire::decode_mocap_pose(pb.data(), pb.size(), safetrack_msgs::mocap_pose_t::getHash(), b));
   CHECK(b.utime == 42);
   CHECK(b.position[1] == 2.0);
 
-  safetrack::obstacle_set_t set;
+  safetrack_msgs::obstacle_set_t set;
   set.utime = 77;
   set.nobstacles = 3;
   set.obstacles.resize(3);
@@ -171,7 +171,7 @@ TEST_CASE("decoders: lcm-gen'd encodings round-trip") {
   const auto sbytes = encode(set);
   std::vector<wire::ObstacleSample> out(2);
   std::int64_t su = 0;
-  REQUIRE(wire::decode_obstacle_set(sbytes.data(), sbytes.size(), safetrack::obstacle_set_t::getHash(), su,
+  REQUIRE(wire::decode_obstacle_set(sbytes.data(), sbytes.size(), safetrack_msgs::obstacle_set_t::getHash(), su,
                                     out.data(), 2, n));
   CHECK(su == 77);
   CHECK(n == 3);  // more than the capacity: counted, the first two stored
@@ -179,13 +179,13 @@ TEST_CASE("decoders: lcm-gen'd encodings round-trip") {
   CHECK(out[1].radius == doctest::Approx(0.2));
   CHECK(out[1].velocity[1] == -1.0);
 
-  safetrack::reference_t ref;
+  safetrack_msgs::reference_t ref;
   ref.utime = 5;
   ref.position[0] = 1;
   ref.velocity[1] = 2;
   const auto rbytes = encode(ref);
   wire::ReferenceSampleMsg rm;
-  REQUIRE(wire::decode_reference(rbytes.data(), rbytes.size(), safetrack::reference_t::getHash(), rm));
+  REQUIRE(wire::decode_reference(rbytes.data(), rbytes.size(), safetrack_msgs::reference_t::getHash(), rm));
   CHECK(rm.utime == 5);
   CHECK(rm.velocity[1] == 2.0);
 }
@@ -196,7 +196,7 @@ TEST_CASE("decoders: malformed packets are rejected, never read out of bounds") 
   std::vector<wire::BodySample> bodies(8);
   std::int64_t u = 0, s = 0;
   int n = 0;
-  const auto h = safetrack::mocap_frame_t::getHash();
+  const auto h = safetrack_msgs::mocap_frame_t::getHash();
   // Every truncation, and one trailing byte.
   for (std::size_t len = 0; len < good.size(); ++len)
     CHECK_FALSE(wire::decode_mocap_frame(good.data(), len, h, u, s, bodies.data(), 8, n));
@@ -224,7 +224,7 @@ TEST_CASE("decoders: malformed packets are rejected, never read out of bounds") 
     if (len == 0u || len == 0xffffffffu) {
       // The lcm-gen'd decode throws std::length_error out of decode() here (std::string::assign
       // with length - 1 = SIZE_MAX): the reason the bridge does not use it.
-      safetrack::mocap_frame_t m;
+      safetrack_msgs::mocap_frame_t m;
       CHECK_THROWS_AS(m.decode(b.data(), 0, static_cast<int>(b.size())), std::length_error);
     }
   }
@@ -246,11 +246,11 @@ TEST_CASE("decoders: malformed packets are rejected, never read out of bounds") 
       for (int i = 0; i < 8; ++i) b[i] = static_cast<std::uint8_t>(static_cast<std::uint64_t>(h) >> (56 - 8 * i));
     if (wire::decode_mocap_frame(b.data(), b.size(), h, u, s, bodies.data(), 8, n)) ++accepted;
     wire::BodySample one;
-    (void)wire::decode_mocap_pose(b.data(), b.size(), safetrack::mocap_pose_t::getHash(), one);
+    (void)wire::decode_mocap_pose(b.data(), b.size(), safetrack_msgs::mocap_pose_t::getHash(), one);
     std::vector<wire::ObstacleSample> os(4);
-    (void)wire::decode_obstacle_set(b.data(), b.size(), safetrack::obstacle_set_t::getHash(), u, os.data(), 4, n);
+    (void)wire::decode_obstacle_set(b.data(), b.size(), safetrack_msgs::obstacle_set_t::getHash(), u, os.data(), 4, n);
     wire::ReferenceSampleMsg rm;
-    (void)wire::decode_reference(b.data(), b.size(), safetrack::reference_t::getHash(), rm);
+    (void)wire::decode_reference(b.data(), b.size(), safetrack_msgs::reference_t::getHash(), rm);
   }
   CHECK(accepted < 200);  // only frames that happen to be well formed (e.g. nbodies = 0)
 }

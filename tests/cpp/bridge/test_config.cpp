@@ -33,7 +33,7 @@ TEST_CASE("config: the shipped scenario files load") {
     CAPTURE(name);
     const sb::BridgeConfig c = sb::load_config(kData + name + ".toml");
     CHECK(c.scenario_name == name);
-    CHECK(c.preset == "paper");
+    CHECK(c.preset == "robust");  // the default preset, as in safetrack simulate / hil
     CHECK(c.presets.size() >= 2);  // paper + robust
     CHECK(c.rate_hz == doctest::Approx(1.0 / c.dt));
     CHECK(!c.obstacles.empty());
@@ -49,12 +49,16 @@ TEST_CASE("config: the shipped scenario files load") {
   CHECK(e.mecanum.radius == 0.04);
   CHECK(e.robot_body == "robot");
   CHECK(e.params.u_max == 0.4);
-  CHECK(e.params.tau_scale[0] == 0.1);
+  CHECK(e.params.tau_scale[0] == 0.25);  // the robust preset
   CHECK(e.reference_type == "line");
+  sb::Overrides base;
+  base.preset = "paper";  // the file's [controller] itself
+  CHECK(sb::load_config(kData + "experiment.toml", base).params.tau_scale[0] == 0.1);
   const sb::BridgeConfig p = sb::load_config(kData + "paper.toml");
   CHECK(p.wheel_type == sb::WheelType::none);  // no [robot.wheels]: body commands only
   CHECK(p.wheel_count() == 0);
-  CHECK(std::isinf(p.params.u_max));
+  CHECK(p.params.u_max == 3.0);  // robust
+  CHECK(std::isinf(sb::load_config(kData + "paper.toml", base).params.u_max));
 }
 
 TEST_CASE("config: defaults, [lcm] keys and presets") {

@@ -89,7 +89,7 @@ def campaign_wall(n: int, workers: int, engine: str = "local") -> float:
         return time.perf_counter() - t
 
 
-def bench_engines(n: int) -> None:
+def bench_engines(n: int) -> float:
     bare = bare_times(n)
     total = sum(bare)
     w1 = campaign_wall(n, 1)
@@ -101,10 +101,10 @@ def bench_engines(n: int) -> None:
     print(f"[engine] local, 2 workers: {w2:.2f} s: overhead {100 * (w2 / (total / 2) - 1):+.1f} "
           f"% over sum(bare) / 2 (target <= 5 %); speed-up 1 -> 2 workers {w1 / w2:.2f}x "
           "(target >= 1.8x)")
-    return None
+    return total / n
 
 
-def bench_dask(n: int, tasks: int) -> None:
+def bench_dask(n: int, tasks: int, mean_run: float) -> None:
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError:
@@ -122,9 +122,8 @@ def bench_dask(n: int, tasks: int) -> None:
     l2 = campaign_wall(n, 2, "local")
     print(f"[dask] {n} runs of static, 2 workers: dask {w:.2f} s vs local {l2:.2f} s "
           f"(cluster start included: {w - l2:+.2f} s)")
-    mean_run = 0.25
     rate = 100 / mean_run
-    print(f"[dask] 100 workers at ~{1000 * mean_run:.0f} ms per run need {rate:.0f} tasks/s "
+    print(f"[dask] 100 workers at {1000 * mean_run:.0f} ms per run (measured above) need {rate:.0f} tasks/s "
           f"from the scheduler; at {1000 * per:.2f} ms per task it serves ~{1 / per:.0f}/s: "
           f"{'enough' if 1 / per >= rate else 'the scheduler limits'}; per-run overhead "
           f"{100 * per / mean_run:.1f} % of a run")
@@ -148,8 +147,8 @@ def main() -> None:
           f"load average {os.getloadavg()[0]:.1f} at start; Python {platform.python_version()}, "
           f"numpy {np.__version__}")
     bench_sensing()
-    bench_engines(args.overhead_runs)
-    bench_dask(args.overhead_runs, args.dask_tasks)
+    mean_run = bench_engines(args.overhead_runs)
+    bench_dask(args.overhead_runs, args.dask_tasks, mean_run)
     if not args.skip_1000:
         bench_1000(args.runs)
     print(f"load average {os.getloadavg()[0]:.1f} at the end")

@@ -3,16 +3,17 @@
 //! A seeded pose sensor for simulate(): Gaussian position and heading noise, a measurement
 //! delay in control steps, and dropped frames (the controller then holds the last pose it
 //! received). Deterministic: the integer stream is xoshiro256** seeded through splitmix64 (the
-//! same on every platform); normal deviates are Box-Muller pairs (std::log, std::sqrt,
-//! std::cos, std::sin), so a seed gives bit-identical measurements with the same libm.
+//! same on every platform); normal deviates are Marsaglia polar pairs (std::log, std::sqrt), so
+//! a seed gives bit-identical measurements with the same libm.
 //!
 //! Per control step k (t_k = t0 + k dt) the sensor takes frame k of the true pose,
 //!   m_k = (x_k + sx n_kx, y_k + sx n_ky, phi_k + sphi n_kphi),  n ~ N(0, 1) independent,
 //! and delivers frame k - d (d = delay_steps; frames before t0 are frame 0: the robot rests at its
 //! initial pose before the run). With probability p (drop_probability) the delivered frame is
 //! lost and the controller sees the last delivered pose again. Frame 0 (used by reset and by the
-//! first step) is never lost. Every step draws the same four numbers (three normals, one
-//! uniform) whatever is dropped, so noise and drop pattern do not depend on each other.
+//! first step) is never lost. Every step draws the same numbers whatever is dropped (two
+//! normals if position_std > 0, one if heading_std > 0, one uniform if drop_probability > 0),
+//! so noise and drop pattern do not depend on each other.
 
 #include <cmath>
 #include <cstdint>
@@ -58,20 +59,23 @@ class Xoshiro256 {
   //! Uniform in [0, 1) with 53 random bits.
   double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
 
-  //! Standard normal N(0, 1) (Box-Muller; the second deviate of each pair is kept for the
-  //! next call).
+  //! Standard normal N(0, 1) (Marsaglia's polar method; the second deviate of each pair is
+  //! kept for the next call).
   double normal() {
     if (has_spare_) {
       has_spare_ = false;
       return spare_;
     }
-    const double u1 = 1.0 - uniform();  // (0, 1]: log finite
-    const double u2 = uniform();
-    const double r = std::sqrt(-2.0 * std::log(u1));
-    const double a = 2.0 * kPi * u2;
-    spare_ = r * std::sin(a);
+    double a = 0.0, b = 0.0, s = 0.0;
+    do {
+      a = 2.0 * uniform() - 1.0;
+      b = 2.0 * uniform() - 1.0;
+      s = a * a + b * b;
+    } while (s >= 1.0 || s == 0.0);
+    const double f = std::sqrt(-2.0 * std::log(s) / s);
+    spare_ = b * f;
     has_spare_ = true;
-    return r * std::cos(a);
+    return a * f;
   }
 
  private:
@@ -89,6 +93,13 @@ struct SensorParams {
   double drop_probability = 0.0;  //!< probability that a delivered frame is lost, [0, 1)
   std::uint64_t seed = 0;         //!< RNG seed (any value)
 };
+
+//! True when the sensor changes nothing (no noise, no delay, no drops): simulate() then runs
+//! exactly as without one.
+inline bool is_exact(const SensorParams& p) {
+  return p.position_std == 0.0 && p.heading_std == 0.0 && p.delay_steps == 0 &&
+         p.drop_probability == 0.0;
+}
 
 //! std::invalid_argument naming the field, its value and the allowed range.
 inline void validate(const SensorParams& p) {
@@ -120,11 +131,13 @@ class SensorModel {
   //! The pose the controller sees at this control step, given the true pose now. Call once
   //! per step, the first call being step 0 (t0).
   Pose measure(const Pose& truth) {
-    Pose m;
-    m.x = truth.x + params_.position_std * rng_.normal();
-    m.y = truth.y + params_.position_std * rng_.normal();
-    m.phi = truth.phi + params_.heading_std * rng_.normal();
-    const bool lost = rng_.uniform() < params_.drop_probability;
+    Pose m = truth;
+    if (params_.position_std > 0.0) {
+      m.x += params_.position_std * rng_.normal();
+      m.y += params_.position_std * rng_.normal();
+    }
+    if (params_.heading_std > 0.0) m.phi += params_.heading_std * rng_.normal();
+    const bool lost = params_.drop_probability > 0.0 && rng_.uniform() < params_.drop_probability;
     const std::size_t n = line_.size();
     if (frames_ == 0) {
       for (auto& f : line_) f = m;  // before t0 the robot rests at frame 0

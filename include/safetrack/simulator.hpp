@@ -31,7 +31,8 @@ struct SimulationOptions {
   //! Stop at the first step whose status has any of these bits (failure recorded).
   std::uint32_t stop_on = status::zero_command | status::bound_violation | status::e2_singular |
                           status::e1_floor;
-  //! Pose sensor (sensing.hpp): the controller sees its measurements; none = the true pose.
+  //! Pose sensor (sensing.hpp): the controller sees its measurements; none (or one without
+  //! noise, delay and drops) = the true pose, bit for bit as without a sensor.
   std::optional<SensorParams> sensing;
 };
 
@@ -163,7 +164,7 @@ inline SimulationResult simulate(const ControllerParams& params, const Trajector
   move_obstacles(opt.t0);
   std::optional<SensorModel> sensor;
   Pose seen = pose;
-  if (opt.sensing) {
+  if (opt.sensing && !is_exact(*opt.sensing)) {  // an exact sensor is no sensor
     sensor.emplace(*opt.sensing);
     seen = sensor->measure(pose);  // frame 0: reset and the first step
   }
@@ -183,11 +184,15 @@ inline SimulationResult simulate(const ControllerParams& params, const Trajector
       if (!sensor) {
         res.record(pose, d);
       } else {
-        TrackingErrors truth = tracking_errors(pose, ref.position);
-        if (truth.e1 < p.e1_min) {  // phi_d undefined there: the controller's held value
-          truth.phi_d = d.phi_d;
-          truth.e2 = wrap_angle(truth.phi_d - pose.phi);
-        }
+        // eq. (2) on the true pose (sqrt instead of the controller's hypot: no overflow at
+        // simulated distances, and cheaper)
+        TrackingErrors truth;
+        truth.xe = ref.position.x() - pose.x;
+        truth.ye = ref.position.y() - pose.y;
+        truth.e1 = std::sqrt(truth.xe * truth.xe + truth.ye * truth.ye);
+        // phi_d is undefined at the reference: the controller's held value there
+        truth.phi_d = truth.e1 < p.e1_min ? d.phi_d : std::atan2(truth.ye, truth.xe);
+        truth.e2 = wrap_angle(truth.phi_d - pose.phi);
         res.record(pose, d, seen, &truth);
       }
     }

@@ -220,7 +220,9 @@ TEST_CASE("simulate: a zero sensor equals the clean run bit for bit; true vs mea
     REQUIRE(a.e1_measured[k] == b.e1_measured[k]);
     // the record's e1 is the true distance to p_d
     const ReferenceSample r = Sinusoid{}.sample(a.t[k]);
-    REQUIRE(a.e1[k] == std::hypot(r.position.x() - a.x[k], r.position.y() - a.y[k]));
+    const double xe = r.position.x() - a.x[k], ye = r.position.y() - a.y[k];
+    REQUIRE(std::abs(a.e1[k] - std::hypot(xe, ye)) < 1e-12);
+    REQUIRE(std::abs(wrap_angle(a.e2[k] - (std::atan2(ye, xe) - a.phi[k]))) < 1e-12);
     // the measured e1 is the distance from the measured pose
     CHECK(std::abs(a.e1_measured[k] - std::hypot(r.position.x() - a.x_measured[k],
                                                  r.position.y() - a.y_measured[k])) < 1e-12);

@@ -40,7 +40,8 @@ def test_sensed_run_records_true_and_measured_errors() -> None:
     assert not np.array_equal(r1.x_measured[:n], r3.x_measured[:n])
     ref = _core.Sinusoid()
     pd = np.array([ref.sample(t)[0] for t in r1.t])
-    np.testing.assert_array_equal(r1.e1, np.hypot(pd[:, 0] - r1.x, pd[:, 1] - r1.y))
+    np.testing.assert_allclose(r1.e1, np.hypot(pd[:, 0] - r1.x, pd[:, 1] - r1.y), rtol=0,
+                               atol=1e-12)
     np.testing.assert_allclose(
         r1.e1_measured, np.hypot(pd[:, 0] - r1.x_measured, pd[:, 1] - r1.y_measured),
         rtol=0, atol=1e-12)

@@ -8,7 +8,7 @@
 2. engine overhead: N runs of `static` timed as bare simulate() calls in one process, against
    the same runs through the campaign (sampling, metrics, pool, parquet) with 1 and 2 local
    workers: overhead = wall(2 workers) / (sum of bare / 2) - 1 (target <= 5 %), speed-up
-   wall(1) / wall(2) (target >= 1.8);
+   wall(1) / wall(2) (target >= 1.8); the same in CPU time (independent of other jobs);
 3. dask: per-task overhead of a LocalCluster (2 workers) on empty tasks, and the same N runs
    through --engine dask; what that overhead means for 100 workers;
 4. 1000 runs of `static` with 2 local workers (target <= 180 s).
@@ -104,6 +104,47 @@ def bench_engines(n: int) -> float:
     return total / n
 
 
+def bench_cpu(n: int) -> None:
+    """CPU time (not wall time: independent of the other jobs on a shared machine) of the same
+    runs bare and through the campaign, with the per-run metrics cost alone."""
+    import resource
+
+    from safetrack.campaign.metrics import run_metrics
+    from safetrack.campaign.runner import RunTask, simulate_task
+
+    fam = load_families("static")[0]
+    c0 = time.process_time()
+    for i in range(n):
+        spec = sample_run(fam, 1, i)
+        params = preset_params(spec.scale, "robust")
+        _core.simulate(params, spec.reference(), [o.to_core() for o in spec.obstacles],
+                       list(spec.initial_pose), t_final=spec.duration, dt=spec.dt)
+    bare = time.process_time() - c0
+    sim_cpu = met_cpu = 0.0
+    for i in range(min(n, 10)):
+        c = time.process_time()
+        spec, res, _ = simulate_task(RunTask(fam, 1, i, "robust"))
+        sim_cpu += time.process_time() - c
+        c = time.process_time()
+        run_metrics(res, spec.obstacles, u_max=3.0, w_max=2.0)
+        met_cpu += time.process_time() - c
+    print(f"[cpu] metrics of a static run: {100 * met_cpu / sim_cpu:.1f} % of its simulation "
+          "CPU time (10 runs)")
+    for workers in (1, 2):
+        with tempfile.TemporaryDirectory() as d:
+            r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            s0 = resource.getrusage(resource.RUSAGE_SELF)
+            run_campaign(CampaignConfig(families=["static"], runs=n, seed=1, out=Path(d),
+                                        workers=workers, progress=False, figures=False))
+            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            s1 = resource.getrusage(resource.RUSAGE_SELF)
+        cpu = sum(getattr(b, f) - getattr(a, f) for a, b in ((r0, r1), (s0, s1))
+                  for f in ("ru_utime", "ru_stime"))
+        print(f"[cpu] {n} static runs, {workers} worker(s): campaign {cpu:.2f} s CPU vs bare "
+              f"simulate() {bare:.2f} s: {100 * (cpu / bare - 1):+.1f} % (includes ~0.4 s of "
+              "pandas/pyarrow import and the parquet writes)")
+
+
 def bench_dask(n: int, tasks: int, mean_run: float) -> None:
     try:
         from dask.distributed import Client, LocalCluster
@@ -147,6 +188,7 @@ def main() -> None:
           f"load average {os.getloadavg()[0]:.1f} at start; Python {platform.python_version()}, "
           f"numpy {np.__version__}")
     bench_sensing()
+    bench_cpu(args.overhead_runs)
     mean_run = bench_engines(args.overhead_runs)
     bench_dask(args.overhead_runs, args.dask_tasks, mean_run)
     if not args.skip_1000:

@@ -203,3 +203,18 @@ def test_stale_command_stops_the_robot(tmp_path: Path, lockstep: bool) -> None:
     assert stats2["commands_expired"] == 0
     y2 = [pose_of(body(f, "robot"))[1] for f in lab2.truth]
     assert y2[-1] - y2[0] == pytest.approx(speed * 0.8, abs=0.05)  # drives on
+
+
+def test_arena_without_a_bridge_says_what_to_check() -> None:
+    """No command ever arrives (no bridge on this URL): the arena says to check the URL."""
+    import subprocess
+    import sys
+
+    url = udpm_url(free_udpm_port())
+    proc = subprocess.run(
+        [sys.executable, "-m", "safetrack.cli.lab", "arena", "--scenario", "experiment",
+         "--lcm-url", url, "--duration", "0.3"],
+        capture_output=True, text=True, timeout=60, check=False,
+    )
+    assert "no command arrived on 'WHEEL_COMMAND'" in proc.stderr, proc.stderr
+    assert url in proc.stderr

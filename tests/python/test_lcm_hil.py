@@ -302,3 +302,15 @@ def test_failed_hil_exits_nonzero_saying_why(tmp_path: Path) -> None:
     assert not summary["completed"]
     assert summary["watchdog_trips_during_run"] > 0
     assert "late_ticks" in summary and "starved" in summary
+
+
+def test_hil_reports_progress_while_it_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    import safetrack.lab.hil as hil_module
+
+    monkeypatch.setattr(hil_module, "PROGRESS_EVERY", 0.5)
+    opts = HilOptions(scenario="experiment", out=tmp_path, lcm_url=udpm_url(free_udpm_port()),
+                      quiet=False, lockstep=True, duration=3.0, plots=False)
+    run_hil(opts)
+    err = capsys.readouterr().err
+    assert "hil: running, " in err and "of about 3 s" in err, err

@@ -526,4 +526,11 @@ def run_arena(scenario: str | os.PathLike[str] | Scenario,
                and p99 is not None else ""),
             file=sys.stderr,
         )
+        if stats.frames > 0 and stats.commands_received == 0:
+            print(
+                f"arena: no command arrived on {arena.command_channel!r}: is safetrack-bridge "
+                f"running on the same LCM URL ({arena.lcm_url or 'LCM default'}) with the same "
+                "channels? Check the bridge's --lcm-url / [lcm] url and [lcm.channels].",
+                file=sys.stderr,
+            )
     return stats

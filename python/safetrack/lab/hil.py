@@ -56,6 +56,10 @@ class HilError(RuntimeError):
 # ---------------------------------------------------------------------------- utilities ---
 
 
+
+#: Seconds between the progress lines of a running hil (stderr; --quiet silences them).
+PROGRESS_EVERY = 5.0
+
 def udpm_url(port: int, group: str = DEFAULT_GROUP) -> str:
     """The loopback-only LCM URL of a port: ``udpm://GROUP:PORT?ttl=0``."""
     return f"udpm://{group}:{port}?ttl=0"
@@ -337,7 +341,13 @@ def run_hil(options: HilOptions | None = None) -> dict[str, Any]:
                                   out / "arena.log", env)
         arena = children["arena"]
         deadline = time.monotonic() + duration + 60.0
+        started = time.monotonic()
+        next_report = started + PROGRESS_EVERY
         while arena.alive():
+            now = time.monotonic()
+            if now >= next_report:  # a line every few seconds: the run is alive
+                say(f"hil: running, {now - started:.0f} s of about {duration:g} s")
+                next_report = now + PROGRESS_EVERY
             if not children["bridge"].alive():
                 raise HilError(f"safetrack-bridge exited during the run "
                                f"(code {children['bridge'].proc.poll()}):\n"

@@ -110,8 +110,68 @@ void BM_Filter(benchmark::State& state) {
   }
 }
 
+// The exact two-variable filter (joint_filter.hpp) alone: random rows that all hold at (0, 0),
+// a target outside several of them (alternating sign), box |u| <= 3, |w| <= 2.
+void BM_JointFilter(benchmark::State& state) {
+  const auto n = static_cast<std::size_t>(state.range(0));
+  JointFilterConfig cfg;
+  cfg.capacity = n;
+  cfg.u_max = 3.0;
+  cfg.w_max = 2.0;
+  JointFilter f(cfg);
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> g;
+  std::vector<double> au(n), aw(n), b(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    au[k] = g(rng);
+    aw[k] = g(rng);
+    b[k] = std::abs(g(rng)) + 0.1;
+  }
+  double u = 2.5, w = 0.3;
+  for (auto _ : state) {
+    const JointFilterResult r = f.solve(u, w, au.data(), aw.data(), b.data(), n);
+    benchmark::DoNotOptimize(r);
+    u = -u;
+    w = -w;
+  }
+}
+
+// The joint CBF rows (cbf_joint.hpp) of the benchmark's obstacle field plus the filter, at
+// poses along the reference (what a controller step with the joint filter adds).
+void BM_JointRowsAndFilter(benchmark::State& state) {
+  const auto n = static_cast<std::size_t>(state.range(0));
+  const std::vector<Obstacle> obs = make_obstacles(n);
+  JointFilterConfig cfg;
+  cfg.capacity = n;
+  cfg.u_max = 3.0;
+  cfg.w_max = 2.0;
+  JointFilter f(cfg);
+  std::vector<double> au(n), aw(n), b(n);
+  const Sinusoid ref;
+  std::vector<Pose> poses;
+  for (int i = 0; i < 64; ++i) {
+    const ReferenceSample s = ref.sample(5.0 * i);
+    poses.push_back(Pose{s.position.x(), s.position.y() + 3.0, std::atan2(s.velocity.y(), s.velocity.x())});
+  }
+  std::size_t i = 0;
+  for (auto _ : state) {
+    const Pose& p = poses[i++ & 63];
+    const double c = std::cos(p.phi), s = std::sin(p.phi);
+    for (std::size_t k = 0; k < n; ++k) {
+      const JointCbfRow r = detail::cbf_joint_row_impl(p.x, p.y, c, s, obs[k], 0.5);
+      au[k] = r.a_u;
+      aw[k] = r.a_w;
+      b[k] = r.b;
+    }
+    const JointFilterResult r = f.solve(2.0, 0.3, au.data(), aw.data(), b.data(), n);
+    benchmark::DoNotOptimize(r);
+  }
+}
+
 BENCHMARK(BM_StepWithPlant)->Arg(1)->Arg(3)->Arg(10)->Arg(100);
 BENCHMARK(BM_Filter)->Arg(1)->Arg(3)->Arg(10)->Arg(100);
+BENCHMARK(BM_JointFilter)->Arg(1)->Arg(3)->Arg(10)->Arg(100);
+BENCHMARK(BM_JointRowsAndFilter)->Arg(1)->Arg(3)->Arg(10)->Arg(100);
 
 using Clock = std::chrono::steady_clock;
 

@@ -18,6 +18,10 @@
 #define SAFETRACK_PY_MODULE(name, var) PYBIND11_MODULE(name, var)
 #endif
 
+namespace safetrack_py {
+void wrap_joint_filter(py::module_& m);  // wrap_joint_filter.cpp
+}  // namespace safetrack_py
+
 SAFETRACK_PY_MODULE(_core, m) {
   m.doc() =
       "safetrack._core: safety-critical, performance-guaranteed trajectory tracking for unicycle "
@@ -32,5 +36,6 @@ SAFETRACK_PY_MODULE(_core, m) {
   safetrack_py::wrap_controller(m);
   safetrack_py::wrap_wheels(m);
   safetrack_py::wrap_simulate(m);
+  safetrack_py::wrap_joint_filter(m);
   m.attr("__version__") = MACRO_STRINGIFY(SAFETRACK_VERSION_INFO);
 }

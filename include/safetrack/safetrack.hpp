@@ -13,6 +13,8 @@
 #include "safetrack/obstacle.hpp"
 #include "safetrack/cbf.hpp"
 #include "safetrack/filter.hpp"
+#include "safetrack/cbf_joint.hpp"
+#include "safetrack/joint_filter.hpp"
 #include "safetrack/status.hpp"
 #include "safetrack/params.hpp"
 #include "safetrack/controller.hpp"

@@ -27,6 +27,11 @@ __all__: list[str] = [
     "FilterResult",
     "InflexibleBounds",
     "Integrator",
+    "JointCbfRow",
+    "JointFilter",
+    "JointFilterConfig",
+    "JointFilterResult",
+    "JointRowState",
     "Lemniscate",
     "Line",
     "MecanumWheels",
@@ -45,6 +50,9 @@ __all__: list[str] = [
     "WheelCommand",
     "auxiliary_gains",
     "cbf_h_dot",
+    "cbf_joint_h_dot",
+    "cbf_joint_row",
+    "cbf_joint_rows",
     "cbf_row",
     "e1_dot",
     "eta_rate",
@@ -2235,6 +2243,283 @@ class SimulationResult:
         transformed error zeta_2, eq. (6), ndarray float64 (rows,)
         """
 
+class JointCbfRow:
+    """
+    The CBF (9) of one obstacle as the half-plane a_u u + a_w w <= b in both inputs (docs/safe_law.md): h' + alpha h >= 0 with the obstacle's motion included.
+    """
+
+    __hash__: typing.ClassVar[None]  # type: ignore[assignment]
+    def __copy__(self) -> JointCbfRow: ...
+    def __deepcopy__(self, memo: dict) -> JointCbfRow: ...
+    def __eq__(self, other: typing.Any) -> bool:
+        """
+        Field-wise equality (NotImplemented for other types).
+        """
+    def __getstate__(
+        self,
+    ) -> tuple[typing.Any, typing.Any, typing.Any, typing.Any, typing.Any, typing.Any]: ...
+    def __init__(self) -> None: ...
+    def __repr__(self) -> str:
+        """
+        Readable representation listing every field.
+        """
+    def __setstate__(self, arg0: tuple) -> None: ...
+    @property
+    def a_u(self) -> float:
+        """
+        coefficient of u: 2 c (d - beta s^2 / d), c, s = cos, sin(phi - phi_o) [m]
+        """
+    @a_u.setter
+    def a_u(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def a_w(self) -> float:
+        """
+        coefficient of w: -beta sin 2(phi - phi_o) [m^2]
+        """
+    @a_w.setter
+    def a_w(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def b(self) -> float:
+        """
+        2 (p_o - p).p_o' - beta sin 2(phi - phi_o) nu_o + alpha h [m^2/s]
+        """
+    @b.setter
+    def b(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def distance(self) -> float:
+        """
+        d_o = |p - p_o| [m]
+        """
+    @distance.setter
+    def distance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def h(self) -> float:
+        """
+        h_o, eq. (9) [m^2]
+        """
+    @h.setter
+    def h(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def nu_o(self) -> float:
+        """
+        the obstacle's part of phi_o': ((p_o - p) x p_o') / d^2 [rad/s]
+        """
+    @nu_o.setter
+    def nu_o(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+
+class JointFilterConfig:
+    """
+    Configuration of JointFilter: capacity (rows), weights q_u, q_w of (u - u*)^2 and (w - w*)^2, box |u| <= u_max, |w| <= w_max (inf: none; 0: input fixed at 0), tol.
+    """
+
+    __hash__: typing.ClassVar[None]  # type: ignore[assignment]
+    def __copy__(self) -> JointFilterConfig: ...
+    def __deepcopy__(self, memo: dict) -> JointFilterConfig: ...
+    def __eq__(self, other: typing.Any) -> bool:
+        """
+        Field-wise equality (NotImplemented for other types).
+        """
+    def __getstate__(
+        self,
+    ) -> tuple[typing.Any, typing.Any, typing.Any, typing.Any, typing.Any, typing.Any]: ...
+    def __init__(
+        self,
+        capacity: typing.SupportsInt | typing.SupportsIndex = 0,
+        q_u: typing.SupportsFloat | typing.SupportsIndex = 1.0,
+        q_w: typing.SupportsFloat | typing.SupportsIndex = 1.0,
+        u_max: typing.SupportsFloat | typing.SupportsIndex = ...,
+        w_max: typing.SupportsFloat | typing.SupportsIndex = ...,
+        tol: typing.SupportsFloat | typing.SupportsIndex = 1e-10,
+    ) -> None:
+        """
+        Plain values; JointFilter(config) validates them.
+        """
+    def __repr__(self) -> str:
+        """
+        Readable representation listing every field.
+        """
+    def __setstate__(self, arg0: tuple) -> None: ...
+    @property
+    def capacity(self) -> int:
+        """
+        maximum rows per solve
+        """
+    @capacity.setter
+    def capacity(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    @property
+    def q_u(self) -> float:
+        """
+        weight of (u - u*)^2 [s^2/m^2], [1e-9, 1e9]
+        """
+    @q_u.setter
+    def q_u(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def q_w(self) -> float:
+        """
+        weight of (w - w*)^2 [s^2/rad^2], [1e-9, 1e9]
+        """
+    @q_w.setter
+    def q_w(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def tol(self) -> float:
+        """
+        relative feasibility tolerance, [1e-15, 1e-3]
+        """
+    @tol.setter
+    def tol(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def u_max(self) -> float:
+        """
+        |u| <= u_max [m/s], [0, inf]
+        """
+    @u_max.setter
+    def u_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def w_max(self) -> float:
+        """
+        |w| <= w_max [rad/s], [0, inf]
+        """
+    @w_max.setter
+    def w_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+
+class JointRowState:
+    """
+    Per-row outcome of JointFilter.solve.
+
+    Members:
+
+      inactive : enforced, with slack
+
+      active : enforced and binding
+
+      dropped : not enforced: a zero row with b < 0, or inconsistent with the box and the rows before it
+    """
+
+    __members__: typing.ClassVar[dict[str, JointRowState]]
+    active: typing.ClassVar[JointRowState]
+    dropped: typing.ClassVar[JointRowState]
+    inactive: typing.ClassVar[JointRowState]
+    @typing.overload
+    def __eq__(self, other: JointRowState) -> bool: ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool: ...
+    def __getstate__(self) -> int: ...
+    def __hash__(self) -> int: ...
+    def __index__(self) -> int: ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def __int__(self) -> int: ...
+    @typing.overload
+    def __ne__(self, other: JointRowState) -> bool: ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool: ...
+    def __repr__(self) -> str: ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def __str__(self) -> str: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def value(self) -> int: ...
+
+class JointFilterResult:
+    """
+    Solution of JointFilter.solve (read-only).
+    """
+    def __repr__(self) -> str: ...
+    @property
+    def active(self) -> int:
+        """
+        number of binding rows
+        """
+    @property
+    def dropped(self) -> int:
+        """
+        number of rows not enforced
+        """
+    @property
+    def feasible(self) -> bool:
+        """
+        every row holds at (u, w): no row dropped
+        """
+    @property
+    def max_violation(self) -> float:
+        """
+        max_k (a_u u + a_w w - b)_+ [m^2/s]
+        """
+    @property
+    def modified(self) -> bool:
+        """
+        (u, w) != (u*, w*)
+        """
+    @property
+    def row_state(self) -> numpy.typing.NDArray[numpy.uint8]:
+        """
+        per-row JointRowState values (0 inactive, 1 active, 2 dropped), ndarray[uint8] (n,)
+        """
+    @property
+    def u(self) -> float:
+        """
+        filtered surge speed [m/s]
+        """
+    @property
+    def u_saturated(self) -> bool:
+        """
+        |u| = u_max
+        """
+    @property
+    def violated(self) -> int:
+        """
+        rows violated above tolerance at (u, w)
+        """
+    @property
+    def w(self) -> float:
+        """
+        filtered angular speed [rad/s]
+        """
+    @property
+    def w_saturated(self) -> bool:
+        """
+        |w| = w_max
+        """
+
+class JointFilter:
+    """
+    Exact two-variable CBF filter: argmin q_u (u - u*)^2 + q_w (w - w*)^2 s.t. a_u[k] u + a_w[k] w <= b[k] and the box, in closed form (docs/safe_law.md). Rows that leave no point in the box with the rows before them are dropped (feasible = False).
+    """
+    @typing.overload
+    def __init__(self, config: JointFilterConfig) -> None:
+        """
+        ValueError names the parameter, its value and the allowed range.
+        """
+    @typing.overload
+    def __init__(
+        self,
+        capacity: typing.SupportsInt | typing.SupportsIndex,
+        q_u: typing.SupportsFloat | typing.SupportsIndex = 1.0,
+        q_w: typing.SupportsFloat | typing.SupportsIndex = 1.0,
+        u_max: typing.SupportsFloat | typing.SupportsIndex = ...,
+        w_max: typing.SupportsFloat | typing.SupportsIndex = ...,
+        tol: typing.SupportsFloat | typing.SupportsIndex = 1e-10,
+    ) -> None:
+        """
+        Keyword form of JointFilter(JointFilterConfig(...)); ValueError on a bad value.
+        """
+    def solve(
+        self,
+        u_star: typing.SupportsFloat | typing.SupportsIndex,
+        w_star: typing.SupportsFloat | typing.SupportsIndex,
+        a_u: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
+        a_w: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
+        b: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
+    ) -> JointFilterResult:
+        """
+        Filter (u*, w*) through the rows a_u u + a_w w <= b (array-likes of equal length <= capacity, finite; ValueError otherwise). Returns a JointFilterResult.
+        """
+    @property
+    def config(self) -> JointFilterConfig:
+        """
+        the validated configuration
+        """
+
 def auxiliary_gains(
     e: typing.SupportsFloat | typing.SupportsIndex,
     ebar_r: typing.SupportsFloat | typing.SupportsIndex,
@@ -2251,6 +2536,39 @@ def cbf_h_dot(
 ) -> float:
     """
     h_o' along the motion for angular speed w: b - A w - alpha h [m^2/s].
+    """
+
+def cbf_joint_h_dot(
+    row: JointCbfRow,
+    u: typing.SupportsFloat | typing.SupportsIndex,
+    w: typing.SupportsFloat | typing.SupportsIndex,
+    alpha: typing.SupportsFloat | typing.SupportsIndex,
+) -> float:
+    """
+    h_o' [m^2/s] with inputs (u, w): b - alpha h - a_u u - a_w w.
+    """
+
+def cbf_joint_row(
+    pose: numpy.typing.ArrayLike,
+    obstacle: Obstacle,
+    alpha: typing.SupportsFloat | typing.SupportsIndex,
+) -> JointCbfRow:
+    """
+    The joint row a_u u + a_w w <= b of obstacle (its current centre and velocity) for the robot at pose [x, y, phi]; alpha [1/s].
+    """
+
+def cbf_joint_rows(
+    pose: numpy.typing.ArrayLike,
+    obstacles: collections.abc.Sequence[Obstacle] | None,
+    alpha: typing.SupportsFloat | typing.SupportsIndex,
+) -> tuple[
+    numpy.typing.NDArray[numpy.float64],
+    numpy.typing.NDArray[numpy.float64],
+    numpy.typing.NDArray[numpy.float64],
+    numpy.typing.NDArray[numpy.float64],
+]:
+    """
+    The joint rows of a sequence of obstacles: (h, a_u, a_w, b), four ndarrays (n,).
     """
 
 def cbf_row(

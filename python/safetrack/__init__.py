@@ -81,6 +81,10 @@ def __getattr__(name: str) -> object:
         from . import continuous
 
         return getattr(continuous, name)
+    if name == "plotting":  # matplotlib is imported only when plotting is used
+        import importlib
+
+        return importlib.import_module(".plotting", __name__)
     raise AttributeError(f"module 'safetrack' has no attribute {name!r}")
 
 
@@ -156,6 +160,7 @@ __all__ = [
     "list_scenarios",
     "load_scenario",
     "performance_rho",
+    "plotting",
     "phi_d_dot",
     "proximity_tau",
     "reference_radial_speed",
@@ -177,3 +182,7 @@ __all__ += [  # the joint (u, w) filter, docs/safe_law.md
     "cbf_joint_row",
     "cbf_joint_rows",
 ]
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

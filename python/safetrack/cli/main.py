@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from .. import _core
+from ..campaign import cli as campaign_cli
 from ..jsonio import params_to_json
 from ..metrics import json_float, run_metrics
 from ..scenarios import (
@@ -146,6 +147,7 @@ def build_parser() -> argparse.ArgumentParser:
                           help="print the path of a shipped scenario file (to copy and edit)")
     path.add_argument("name", metavar="NAME", help=f"one of: {', '.join(list_scenarios())}")
     lab.register(sub)  # arena, hil, plot-log (LCM)
+    campaign_cli.register(sub)  # campaign
     return parser
 
 
@@ -333,7 +335,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         code = exc.code
         return code if isinstance(code, int) else (0 if code is None else 2)
     commands = {"simulate": cmd_simulate, "reproduce": cmd_reproduce,
-                "scenario-path": cmd_scenario_path, **lab.COMMANDS}
+                "scenario-path": cmd_scenario_path, **lab.COMMANDS, **campaign_cli.COMMANDS}
     try:
         return commands[args.command](args)
     except (ValueError, ScenarioError) as exc:  # bad arguments, files or parameters

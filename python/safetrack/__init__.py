@@ -22,6 +22,11 @@ from ._core import (
     FilterResult,
     InflexibleBounds,
     Integrator,
+    JointCbfRow,
+    JointFilter,
+    JointFilterConfig,
+    JointFilterResult,
+    JointRowState,
     Lemniscate,
     Line,
     MecanumWheels,
@@ -42,6 +47,9 @@ from ._core import (
     WheelCommand,
     auxiliary_gains,
     cbf_h_dot,
+    cbf_joint_h_dot,
+    cbf_joint_row,
+    cbf_joint_rows,
     cbf_row,
     e1_dot,
     eta_rate,
@@ -167,6 +175,16 @@ __all__ = [
     "transform_error",
     "unicycle_derivative",
     "wrap_angle",
+]
+__all__ += [  # the joint (u, w) filter, docs/safe_law.md
+    "JointCbfRow",
+    "JointFilter",
+    "JointFilterConfig",
+    "JointFilterResult",
+    "JointRowState",
+    "cbf_joint_h_dot",
+    "cbf_joint_row",
+    "cbf_joint_rows",
 ]
 
 

@@ -498,6 +498,11 @@ void check_lcm(const Reader& rd, const BridgeConfig& c) {
   range("rate_hz", c.rate_hz, 1.0, 10000.0);
   range("watchdog_timeout", c.watchdog_timeout, 1e-3, 10.0);
   range("command_expiry", c.command_expiry, 1e-3, 10.0);
+  // ... and against each other: a command must outlive one control period (else every command
+  // expires before the next), and so must the watchdog when it is checked once a tick.
+  const double period = 1.0 / c.rate_hz;
+  range("command_expiry", c.command_expiry, period, 10.0);
+  if (c.mode == Mode::fixed_rate) range("watchdog_timeout", c.watchdog_timeout, period, 10.0);
   range("reference_timeout", c.reference_timeout, 1e-3, 60.0);
   range("obstacle_timeout", c.obstacle_timeout, 1e-3, 60.0);
   range("time_window", c.time_window, 1e-3, 60.0);

@@ -232,16 +232,23 @@ void BridgeCore::on_robot(const wire::BodySample& b, std::int64_t utime, std::in
     ++counters_.implausible;
     return;
   }
-  // Frames that never arrived (a gap in seq; a restart or a second source is not a gap).
-  if (last_seq_ != 0 && seq > last_seq_)
-    counters_.missed_frames += std::min<std::int64_t>(sat_sub(sat_sub(seq, last_seq_), 1), 1000);
-  last_seq_ = seq;
+  // An exact duplicate of the last accepted pose (the same sample on MOCAP and MOCAP_POSE, or
+  // a repeated packet): counted and ignored, before the source monitor sees it (a duplicate is
+  // not a second publisher).
+  if (pose_gate_.seen() && utime == pose_gate_.utime() && seq == last_seq_) {
+    ++counters_.out_of_order;
+    return;
+  }
   if (pose_sources_.observe(utime, seq)) {
     ++counters_.source_conflicts;
     logf("a second publisher on the robot's pose channel (interleaved seq / utime): zero commands until one remains");
   }
   const InputGate::Verdict v = pose_gate_.offer(utime, received, b.position, robot_gate_);
   if (!gate_passed(v, counters_.out_of_order, "robot pose")) return;
+  // Frames that never arrived: the full gap in seq between accepted poses (a restart or a
+  // second source is not a gap; a rejected sample's seq is never trusted).
+  if (last_seq_ != 0 && seq > last_seq_) counters_.missed_frames = sat_add(counters_.missed_frames, sat_sub(sat_sub(seq, last_seq_), 1));
+  last_seq_ = seq;
   if (v == InputGate::Verdict::resync) {
     resynced_ = true;
     if (started_) {

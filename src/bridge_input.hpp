@@ -44,6 +44,17 @@ inline double clamped_age_s(std::int64_t a, std::int64_t b, double limit_s) noex
   return s > limit_s ? limit_s : (s < -limit_s ? -limit_s : s);
 }
 
+//! The steady-clock time at which a packet arrived, from LCM's receive stamp `recv_utime`
+//! (wall clock [us] since the epoch, taken when the packet arrived) and the wall clock
+//! `wall_now_us` read together with the steady `now`: now - (wall_now_us - recv_utime). An
+//! age < 0 (a wall clock step) or > 10 s (a stamp that is no receive time) gives `now`.
+inline Clock::time_point arrival_time(std::int64_t recv_utime, std::int64_t wall_now_us,
+                                      Clock::time_point now) noexcept {
+  const std::int64_t age = sat_sub(wall_now_us, recv_utime);
+  if (age <= 0 || age > 10000000) return now;
+  return now - std::chrono::microseconds(age);
+}
+
 // ------------------------------------------------------------------------ InputGate ---
 
 struct GateSettings {
@@ -104,12 +115,17 @@ class InputGate {
                    !(p != nullptr && cand_has_p_ && jumped(cand_p_, p, sat_sub(utime, cand_utime_), ce, s));
     }
     chain_ = consistent ? chain_ + 1 : 1;
+    if (chain_ == 1) cand_gap_ = sat_sub(utime, utime_);
     cand_utime_ = utime;
     cand_received_ = received;
     cand_has_p_ = p != nullptr;
     if (p != nullptr) cand_p_[0] = p[0], cand_p_[1] = p[1];
     if (chain_ < s.resync_after) return v;
-    shift_ = sat_sub(utime, sat_add(utime_, elapsed));
+    // A backlog (the samples were received late, e.g. the bridge stalled, and their utimes
+    // continue from the last accepted one: the chain's first sample is within the window after
+    // it) is not a clock step: the time base is kept (shift 0).
+    const bool backlog = cand_gap_ > 0 && cand_gap_ <= s.window_us && elapsed > cand_gap_;
+    shift_ = backlog ? 0 : sat_sub(utime, sat_add(utime_, elapsed));
     moved_ = p != nullptr && has_p_ && jumped(p_, p, 0, elapsed, s);
     commit(utime, received, p);
     chain_ = 0;
@@ -140,7 +156,7 @@ class InputGate {
   }
 
   bool have_ = false, has_p_ = false, cand_has_p_ = false, moved_ = false;
-  std::int64_t utime_ = 0, cand_utime_ = 0, shift_ = 0;
+  std::int64_t utime_ = 0, cand_utime_ = 0, cand_gap_ = 0, shift_ = 0;
   Clock::time_point received_{}, cand_received_{};
   double p_[2] = {0, 0}, cand_p_[2] = {0, 0};
   int chain_ = 0;

@@ -269,17 +269,24 @@ timespec to_timespec(sb::Clock::duration d) {
 namespace safetrack_bridge_main {
 struct Handlers {
   sb::BridgeCore* core;
+  //! The packet's arrival on the gate's steady clock (LCM's recv_utime is wall-clock [us]).
+  static sb::Clock::time_point arrival(const lcm::ReceiveBuffer* rb) {
+    const auto now = sb::Clock::now();
+    const auto wall = std::chrono::duration_cast<std::chrono::microseconds>(
+                          std::chrono::system_clock::now().time_since_epoch()).count();
+    return sb::arrival_time(rb->recv_utime, static_cast<std::int64_t>(wall), now);
+  }
   void frame(const lcm::ReceiveBuffer* rb, const std::string&) {
-    core->on_mocap_frame(rb->data, rb->data_size, sb::Clock::now());
+    core->on_mocap_frame(rb->data, rb->data_size, arrival(rb));
   }
   void pose(const lcm::ReceiveBuffer* rb, const std::string&) {
-    core->on_mocap_pose(rb->data, rb->data_size, sb::Clock::now());
+    core->on_mocap_pose(rb->data, rb->data_size, arrival(rb));
   }
   void obstacles(const lcm::ReceiveBuffer* rb, const std::string&) {
-    core->on_obstacle_set(rb->data, rb->data_size, sb::Clock::now());
+    core->on_obstacle_set(rb->data, rb->data_size, arrival(rb));
   }
   void reference(const lcm::ReceiveBuffer* rb, const std::string&) {
-    core->on_reference(rb->data, rb->data_size, sb::Clock::now());
+    core->on_reference(rb->data, rb->data_size, arrival(rb));
   }
 };
 

@@ -182,6 +182,8 @@ TEST_CASE("config: errors name the file and the key") {
       {"channels = { command = \"X\", status = \"X\" }", "", "lcm.channels.status: \"X\" is also lcm.channels.command", ""},
       {"channels = { comand = \"X\" }", "", "lcm.channels.comand: unknown key (did you mean \"command\"?)", ""},
       {"quaternion_tolerance = 2", "", "lcm.quaternion_tolerance: 2 is out of range", ""},
+      {"rate_hz = 10\ncommand_expiry = 0.001", "", "lcm.command_expiry: 0.001 is out of range; allowed: [0.1, 10]", ""},
+      {"mode = \"fixed_rate\"\nrate_hz = 10\nwatchdog_timeout = 0.05", "", "lcm.watchdog_timeout: 0.05 is out of range; allowed: [0.1, 10]", ""},
       {"max_bodies = 0", "", "lcm.max_bodies: 0 is out of range", ""},
       {"", "[extra]\nx = 1\n", "bad.toml: extra: unknown key", ""},
   };

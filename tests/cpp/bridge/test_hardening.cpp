@@ -445,3 +445,55 @@ TEST_CASE("config: every timing setting is bounded, with the named error") {
   CHECK(again.command_expiry == d.command_expiry);
   CHECK(again.arena == d.arena);
 }
+
+TEST_CASE("arrival_time: LCM's wall-clock receive stamp on the steady clock") {
+  const auto now = sb::Clock::time_point(std::chrono::seconds(1000));
+  CHECK(sb::arrival_time(kT0 - 300'000, kT0, now) == now - milliseconds(300));
+  CHECK(sb::arrival_time(kT0 + 5, kT0, now) == now);         // a stamp after now: a wall step
+  CHECK(sb::arrival_time(0, kT0, now) == now);               // no receive stamp
+  CHECK(sb::arrival_time(kT0 - 20'000'000, kT0, now) == now);  // older than 10 s: not trusted
+}
+
+TEST_CASE("core: a backlog after a stall of the bridge is not a mocap clock step") {
+  Rig r;
+  for (int k = 0; k < 20; ++k) r.genuine(k);
+  // The bridge stalls 300 ms; 30 genuine poses queue up and are handled at once.
+  r.tr.clock += milliseconds(300);
+  for (int k = 20; k < 50; ++k) r.frame(kT0 + 10'000LL * k);
+  for (int k = 50; k < 70; ++k) r.genuine(k);
+  // The controller clock is the mocap clock: never shifted by the stall.
+  CHECK(r.core.time() == doctest::Approx(0.69).epsilon(1e-9));
+  CHECK(r.controlled());
+  CHECK(r.last_utime() == kT0 + 10'000LL * 69);
+}
+
+TEST_CASE("core: the same pose on MOCAP and MOCAP_POSE is a duplicate, not a second publisher") {
+  Rig r;
+  for (int k = 0; k < 60; ++k) {
+    r.genuine(k);
+    auto b = bt::body("robot", kT0 + 10'000LL * k, 0.0, -0.5, kHalfPi);
+    b.seq = r.seq;
+    const auto data = encode(b);
+    r.core.on_mocap_pose(data.data(), data.size(), r.tr.clock);
+  }
+  CHECK(r.core.counters().source_conflicts == 0);
+  CHECK((bridge_bits(r.tr.command().status) & bs::multiple_sources) == 0);
+  CHECK(r.controlled());
+  CHECK(r.core.counters().out_of_order == 60);  // counted and ignored
+  CHECK(r.core.counters().missed_frames == 0);
+}
+
+TEST_CASE("core: missed frames are counted on accepted poses only, the full gap") {
+  Rig r;
+  for (int k = 0; k < 10; ++k) r.genuine(k);
+  // A rejected pose (out of the time window) with a bit-flipped seq: no phantom frames.
+  const std::int64_t s = r.seq;
+  r.frame(kT0 + 10'000LL * 9 + 5'000'000, 0.0, -0.5, s + 1 + (1LL << 40));
+  r.seq = s;
+  r.genuine(10);
+  CHECK(r.core.counters().missed_frames == 0);
+  // A real gap of 5000 frames is counted in full.
+  r.seq += 5000;
+  r.genuine(11);
+  CHECK(r.core.counters().missed_frames == 5000);
+}

@@ -255,6 +255,7 @@ struct DiagnosticsSnapshot {
   explicit DiagnosticsSnapshot(const safetrack::Diagnostics& src) : d(0) {
     const std::size_t n = src.n_obstacles;
     d.t = src.t;
+    d.pose = src.pose;
     d.err[0] = src.err[0];
     d.err[1] = src.err[1];
     d.phi_d = src.phi_d;

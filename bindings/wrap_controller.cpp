@@ -12,6 +12,12 @@ using safetrack::Controller;
 using safetrack::ReferenceSample;
 using safetrack::ResetReport;
 
+//! Names of the Diagnostics attributes, in definition order (for as_dict()).
+std::vector<std::string>& diag_names() {
+  static std::vector<std::string> names;
+  return names;
+}
+
 template <class F>
 py::array_t<double> pair(const safetrack::Diagnostics& d, F f) {
   return to_array({f(d.err[0]), f(d.err[1])});
@@ -19,18 +25,21 @@ py::array_t<double> pair(const safetrack::Diagnostics& d, F f) {
 
 template <class F>
 void def_pair(py::class_<DiagnosticsSnapshot>& c, const char* name, F f, const char* doc) {
+  diag_names().emplace_back(name);
   c.def_property_readonly(
       name, [f](const DiagnosticsSnapshot& s) { return pair(s.d, f); }, doc);
 }
 
 template <class F>
 void def_scalar(py::class_<DiagnosticsSnapshot>& c, const char* name, F f, const char* doc) {
+  diag_names().emplace_back(name);
   c.def_property_readonly(
       name, [f](const DiagnosticsSnapshot& s) { return f(s.d); }, doc);
 }
 
 void def_per_obstacle(py::class_<DiagnosticsSnapshot>& c, const char* name,
                       std::vector<double> safetrack::Diagnostics::*pm, const char* doc) {
+  diag_names().emplace_back(name);
   c.def_property_readonly(
       name,
       [pm](const DiagnosticsSnapshot& s) {
@@ -42,6 +51,7 @@ void def_per_obstacle(py::class_<DiagnosticsSnapshot>& c, const char* name,
 
 void def_per_obstacle(py::class_<DiagnosticsSnapshot>& c, const char* name,
                       std::vector<std::uint8_t> safetrack::Diagnostics::*pm, const char* doc) {
+  diag_names().emplace_back(name);
   c.def_property_readonly(
       name,
       [pm](const DiagnosticsSnapshot& s) {
@@ -50,17 +60,6 @@ void def_per_obstacle(py::class_<DiagnosticsSnapshot>& c, const char* name,
       },
       doc);
 }
-
-const char* const kDiagNames[] = {
-    "t",          "e",          "e_dot",     "ebar_r",   "ebar_l",     "e_r",
-    "e_l",        "e_r_dot",    "e_l_dot",   "rho",      "rho_dot",    "sign",
-    "eta",        "eta_dot",    "tau_bounds", "gains",   "zeta",       "q",
-    "lam",        "lam_r",      "lam_l",     "saturated", "phi_d",     "phi_d_dot",
-    "tau",        "a_surge",    "u_star",    "w_star",   "w_opt",      "u",
-    "w",          "status",     "n_obstacles", "h",      "a",          "b",
-    "distance",   "tau_o",      "violation", "active",   "infeasible", "filter_lower",
-    "filter_upper", "filter_feasible", "filter_modified", "filter_violated",
-    "filter_max_violation"};
 
 std::string command_repr(const Command& c) {
   return "Command(u=" + fmt_value(c.u) + ", w=" + fmt_value(c.w) +
@@ -106,7 +105,21 @@ void wrap_controller(py::module_& m) {
       "A copy of every signal computed by the last Controller.step()/evaluate(). Pairs are "
       "(e1, e2) [m, rad]; 4-arrays are in the order (1r, 1l, 2r, 2l); per-obstacle arrays have "
       "n_obstacles entries.");
-  def_scalar(dg, "t", [](const safetrack::Diagnostics& d) { return d.t; }, "time of the step [s]");
+  // The step record (simulator.hpp, SAFETRACK_STEP_COLUMNS): the same names and values as
+  // SimulationResult's columns and the CSV (x, y, phi: the pose the step was computed from).
+#define SAFETRACK_DIAG_COLUMN_(name, value, unit, doc)                                         \
+  def_scalar(                                                                                \
+      dg, #name,                                                                             \
+      [](const safetrack::Diagnostics& d) {                                                  \
+        const safetrack::Pose& p = d.pose;                                                   \
+        (void)p;                                                                             \
+        return value;                                                                        \
+      },                                                                                     \
+      (std::string(doc) + (std::string(unit) == "-" ? "" : " [" + std::string(unit) + "]")) \
+          .c_str());
+  SAFETRACK_STEP_COLUMNS(SAFETRACK_DIAG_COLUMN_)
+#undef SAFETRACK_DIAG_COLUMN_
+  const std::size_t n_step_columns = diag_names().size();
   def_pair(dg, "e", [](const ErrorSignals& s) { return s.e; },
            "errors (e1 [m], e2 [rad]), eq. (2)");
   def_pair(dg, "e_dot", [](const ErrorSignals& s) { return s.e_dot; },
@@ -166,32 +179,31 @@ void wrap_controller(py::module_& m) {
         return to_bool_array(v, 2);
       },
       "error at or beyond its flexible bound (e1, e2)");
-  def_scalar(dg, "phi_d", [](const safetrack::Diagnostics& d) { return d.phi_d; },
-             "desired heading (held while e1 < e1_min) [rad]");
   def_scalar(dg, "phi_d_dot", [](const safetrack::Diagnostics& d) { return d.phi_d_dot; },
              "phi_d' with the applied u [rad/s]");
-  def_scalar(dg, "tau", [](const safetrack::Diagnostics& d) { return d.tau; },
-             "combined obstacle input before tau_scale");
   def_scalar(dg, "a_surge", [](const safetrack::Diagnostics& d) { return d.a_surge; },
              "A of u* = A / cos(e2) [m/s], eq. (8)");
-  def_scalar(dg, "u_star", [](const safetrack::Diagnostics& d) { return d.u_star; },
-             "u* of eq. (8) [m/s]");
-  def_scalar(dg, "w_star", [](const safetrack::Diagnostics& d) { return d.w_star; },
-             "w* of eq. (8) [rad/s]");
-  def_scalar(dg, "w_opt", [](const safetrack::Diagnostics& d) { return d.w_opt; },
-             "filtered w of QP (11) [rad/s]");
-  def_scalar(dg, "u", [](const safetrack::Diagnostics& d) { return d.u; },
-             "applied surge speed (after u_max) [m/s]");
-  def_scalar(dg, "w", [](const safetrack::Diagnostics& d) { return d.w; },
-             "applied angular speed [rad/s]");
   def_scalar(dg, "status", [](const safetrack::Diagnostics& d) { return d.status; },
              "status bits of the step");
   def_scalar(dg, "n_obstacles", [](const safetrack::Diagnostics& d) { return d.n_obstacles; },
              "number of obstacles of the step (0 after a zero command)");
-  def_per_obstacle(dg, "h", &safetrack::Diagnostics::h, "h_o, eq. (9) [m^2]");
-  def_per_obstacle(dg, "a", &safetrack::Diagnostics::a, "A_o of (11) [m^2]");
-  def_per_obstacle(dg, "b", &safetrack::Diagnostics::b, "b_o of (11) [m^2/s]");
-  def_per_obstacle(dg, "distance", &safetrack::Diagnostics::distance, "d_o [m]");
+  // Per-obstacle step record (SAFETRACK_OBSTACLE_COLUMNS).
+  {
+#define SAFETRACK_DIAG_OBSTACLE_(name, value, unit, doc)                                     \
+  diag_names().emplace_back(#name);                                                        \
+  dg.def_property_readonly(                                                                \
+      #name,                                                                               \
+      [](const DiagnosticsSnapshot& s) {                                                   \
+        const safetrack::Diagnostics& d = s.d;                                             \
+        py::array_t<double> out(static_cast<py::ssize_t>(d.n_obstacles));                  \
+        double* o = out.mutable_data();                                                    \
+        for (std::size_t k = 0; k < d.n_obstacles; ++k) o[k] = value;                      \
+        return out;                                                                        \
+      },                                                                                   \
+      (std::string(doc) + " [" + unit + "], per obstacle").c_str());
+    SAFETRACK_OBSTACLE_COLUMNS(SAFETRACK_DIAG_OBSTACLE_)
+#undef SAFETRACK_DIAG_OBSTACLE_
+  }
   def_per_obstacle(dg, "tau_o", &safetrack::Diagnostics::tau_o, "per-obstacle tau of eq. (7)");
   def_per_obstacle(dg, "violation", &safetrack::Diagnostics::violation,
                    "(A_o w - b_o)_+ at the applied w [m^2/s]");
@@ -220,10 +232,22 @@ void wrap_controller(py::module_& m) {
       "as_dict",
       [](const py::object& self) {
         py::typing::Dict<py::str, py::object> out;
-        for (const char* n : kDiagNames) out[n] = self.attr(n);
+        for (const std::string& n : diag_names()) out[n.c_str()] = self.attr(n.c_str());
         return out;
       },
       "Every attribute as a dict name -> value.");
+  dg.def(
+      "record",
+      [n_step_columns](const py::object& self) {
+        py::typing::Dict<py::str, float> out;
+        for (std::size_t i = 0; i < n_step_columns; ++i) {
+          const char* n = diag_names()[i].c_str();
+          out[n] = self.attr(n);
+        }
+        return out;
+      },
+      "The step record as SimulationResult stores it: a dict of the scalar columns "
+      "(SimulationResult.columns() without the per-obstacle ones and status), name -> float.");
   dg.def("__repr__", [](const DiagnosticsSnapshot& s) {
     return "Diagnostics(t=" + fmt_value(s.d.t) + ", e=[" + fmt_value(s.d.err[0].e) + ", " +
            fmt_value(s.d.err[1].e) + "], u=" + fmt_value(s.d.u) + ", w=" + fmt_value(s.d.w) +

@@ -1,5 +1,9 @@
 //! \file wrap_params.cpp
-//! Enums (Method, SurgeLaw, TauCombination, Integrator), PerformanceParams and ControllerParams.
+//! Enums (Method, SurgeLaw, TauCombination, Integrator: enums.hpp), PerformanceParams and
+//! ControllerParams. Every field binding (keyword arguments, attributes, repr, ==, pickle,
+//! replace, fields()) is generated from the field tables of params.hpp.
+
+#include <deque>
 
 #include "common.hpp"
 
@@ -7,61 +11,216 @@ namespace safetrack_py {
 
 namespace {
 
+using safetrack::BoundArray;
+using safetrack::ControllerParams;
+using safetrack::PerformanceParams;
+
 template <class E>
-py::enum_<E> bind_enum(py::module_& m, const char* name, const char* doc,
-                       std::initializer_list<std::tuple<const char*, E, const char*>> values) {
-  py::enum_<E> e(m, name, doc);
-  for (const auto& [n, v, d] : values) e.value(n, v, d);
+py::enum_<E> bind_enum(py::module_& m) {
+  using Info = safetrack::EnumInfo<E>;
+  py::enum_<E> e(m, Info::type_name, Info::doc);
+  for (const auto& v : Info::values) e.value(v.name, v.value, v.doc);
   // Also constructible from the value's name: Method("inflexible").
-  e.def(py::init([name](const std::string& s) {
-          return enum_from<E>(std::variant<E, std::string>(s), name);
+  e.def(py::init([](const std::string& s) {
+          return enum_from<E>(std::variant<E, std::string>(s), Info::type_name);
         }),
         py::arg("name"), "Construct from the name of a value (ValueError for unknown names).");
   py::implicitly_convertible<py::str, E>();
   return e;
 }
 
-using safetrack::ControllerParams;
-using safetrack::PerformanceParams;
+//! Docstrings built at import time; pybind11 copies them, the deque only keeps them stable.
+const char* keep(std::string s) {
+  static std::deque<std::string> store;
+  store.push_back(std::move(s));
+  return store.back().c_str();
+}
 
+// ---- per member type: Python argument type, conversion, kind and doc -------------------------
+
+template <class M, class = void>
+struct Arg {
+  using type = M;
+  static M get(const M& v, const char*) { return v; }
+};
 template <class E>
-void def_enum_property(py::class_<ControllerParams>& cls, const char* name, E ControllerParams::*pm,
-                       const char* doc) {
-  cls.def_property(
-      name, [pm](const ControllerParams& p) { return p.*pm; },
-      [pm, name](ControllerParams& p, const std::variant<E, std::string>& v) {
-        p.*pm = enum_from<E>(v, name);
+struct Arg<E, std::enable_if_t<std::is_enum_v<E>>> {
+  using type = std::variant<E, std::string>;
+  static E get(const type& v, const char* name) { return enum_from<E>(v, name); }
+};
+template <>
+struct Arg<BoundArray> {
+  using type = DoublesIn<4>;
+  static BoundArray get(const type& v, const char*) { return v.v; }
+};
+
+//! How a field is spelled in TOML files (safetrack.scenarios reads by kind).
+template <class F>
+std::string kind(const F& f) {
+  using M = typename F::member_type;
+  if constexpr (std::is_same_v<M, PerformanceParams>) return "perf";
+  else if constexpr (std::is_enum_v<M>) return "enum";
+  else if constexpr (std::is_same_v<M, BoundArray>) return "array4";
+  else if constexpr (std::is_integral_v<M>) return "int";
+  else return f.range.allows_inf() ? "number_or_inf" : "number";
+}
+
+template <class F>
+std::string range_text(const F& f) {
+  using M = typename F::member_type;
+  if constexpr (std::is_enum_v<M>) return safetrack::enum_allowed<M>();
+  else if constexpr (std::is_same_v<M, PerformanceParams>) return "see PerformanceParams.fields()";
+  else if constexpr (std::is_same_v<M, BoundArray>) return f.range.str() + " each";
+  else return f.range.str();
+}
+
+template <class F>
+const char* doc_of(const F& f) {
+  std::string d = f.doc;
+  if (std::string(f.unit) != "-") d += " [" + std::string(f.unit) + "]";
+  using M = typename F::member_type;
+  if constexpr (std::is_enum_v<M>) {
+    d += "; one of " + range_text(f) + " (" + safetrack::EnumInfo<M>::type_name + " or its name)";
+  } else if constexpr (std::is_same_v<M, BoundArray>) {
+    d += "; each in " + f.range.str() +
+         ". Reads as a read-only ndarray (4,) copy; assign a sequence of 4 to change it.";
+  } else if constexpr (!std::is_same_v<M, PerformanceParams>) {
+    d += "; in " + f.range.str();
+  }
+  return keep(d);
+}
+
+//! The schema row of one field, for fields(): name, kind, type, default, range, unit, doc.
+template <class F>
+py::dict schema_row(const F& f, const typename F::owner_type& defaults) {
+  using M = typename F::member_type;
+  py::dict row;
+  row["name"] = f.name;
+  row["kind"] = kind(f);
+  if constexpr (std::is_enum_v<M>) {
+    row["type"] = safetrack::EnumInfo<M>::type_name;
+    py::list names;
+    for (const auto& v : safetrack::EnumInfo<M>::values) names.append(v.name);
+    row["allowed"] = names;
+    row["default"] = safetrack::enum_name(defaults.*(f.member));
+  } else if constexpr (std::is_same_v<M, PerformanceParams>) {
+    row["type"] = "PerformanceParams";
+    row["default"] = py::cast(defaults.*(f.member));
+  } else if constexpr (std::is_same_v<M, BoundArray>) {
+    row["type"] = "float[4]";
+    row["default"] = py::cast(defaults.*(f.member));
+  } else {
+    row["type"] = std::is_integral_v<M> ? "int" : "float";
+    row["default"] = py::cast(defaults.*(f.member));
+  }
+  if constexpr (!std::is_enum_v<M> && !std::is_same_v<M, PerformanceParams>) {
+    row["lo"] = f.range.lo;
+    row["hi"] = f.range.hi;
+    row["lo_closed"] = f.range.lo_closed;
+    row["hi_closed"] = f.range.hi_closed;
+  }
+  row["range"] = range_text(f);
+  row["unit"] = f.unit;
+  row["doc"] = f.doc;
+  return row;
+}
+
+//! Attribute of one field: plain read-write, enums also from names, arrays as read-only copies.
+template <class T, class F>
+void def_attribute(py::class_<T>& cls, const F& f) {
+  using M = typename F::member_type;
+  const auto pm = f.member;
+  const char* name = f.name;
+  if constexpr (std::is_enum_v<M>) {
+    cls.def_property(
+        name, [pm](const T& p) { return p.*pm; },
+        [pm, name](T& p, const std::variant<M, std::string>& v) { p.*pm = enum_from<M>(v, name); },
+        doc_of(f));
+  } else if constexpr (std::is_same_v<M, BoundArray>) {
+    cls.def_property(
+        name,
+        [pm](const T& p) {
+          py::array a = to_array((p.*pm).begin(), 4);
+          set_readonly(a);
+          return py::array_t<double>(a);
+        },
+        [pm](T& p, const DoublesIn<4>& v) { p.*pm = v.v; }, doc_of(f));
+  } else {
+    cls.def_readwrite(name, pm, doc_of(f));
+  }
+}
+
+//! Keyword-only __init__ with every field of the table, defaults from T{}.
+template <class T, class Table, std::size_t... I>
+void def_table_init(py::class_<T>& cls, const Table& table, std::index_sequence<I...>,
+                    const char* doc) {
+  const T d{};
+  cls.def(py::init([table](const typename Arg<typename std::tuple_element_t<
+                               I, Table>::member_type>::type&... args) {
+            T p{};
+            ((p.*(std::get<I>(table).member) =
+                  Arg<typename std::tuple_element_t<I, Table>::member_type>::get(
+                      args, std::get<I>(table).name)),
+             ...);
+            return p;
+          }),
+          py::kw_only(),
+          py::arg_v(std::get<I>(table).name, py::cast(d.*(std::get<I>(table).member)))..., doc);
+}
+
+//! Everything a table-declared struct gets: __init__, attributes, repr, ==, copy, pickle,
+//! replace(**fields) and fields() (the schema as a list of dicts).
+template <class T, class Table>
+void def_table_type(py::class_<T>& cls, const char* type_name, const Table& table,
+                    const char* init_doc) {
+  constexpr std::size_t n = std::tuple_size_v<Table>;
+  def_table_init(cls, table, std::make_index_sequence<n>{}, init_doc);
+  // repr, ==, copy, pickle (a tuple of the fields in table order).
+  std::apply(
+      [&](const auto&... f) { def_value_type(cls, type_name, field(f.name, f.member, f.doc)...); },
+      table);
+  // The attributes proper (replacing def_value_type's plain ones for enums and arrays).
+  safetrack::for_each_field(table, [&](const auto& f) { def_attribute(cls, f); });
+  std::vector<std::string> names;
+  safetrack::for_each_field(table, [&](const auto& f) { names.emplace_back(f.name); });
+  const std::string tname = type_name;
+  cls.def(
+      "copy", [](const T& p) { return T(p); }, "A copy.");
+  cls.def(
+      "replace",
+      [names, tname](const T& p, const py::kwargs& kwargs) {
+        py::object copy = py::cast(T(p));
+        for (auto item : kwargs) {
+          const std::string key = item.first.cast<std::string>();
+          if (std::find(names.begin(), names.end(), key) == names.end())
+            throw py::type_error(tname + ".replace() got an unexpected keyword argument '" + key +
+                                 "'");
+          copy.attr(key.c_str()) = item.second;
+        }
+        return copy.cast<T>();
       },
-      doc);
+      keep("A copy with the given fields changed, e.g. p.replace(" + names.front() + "=...)."));
+  cls.def_static(
+      "fields",
+      [table]() {
+        const T d{};
+        py::typing::List<py::typing::Dict<py::str, py::object>> rows;
+        safetrack::for_each_field(table, [&](const auto& f) { rows.append(schema_row(f, d)); });
+        return rows;
+      },
+      "The field table (params.hpp), one dict per field in declaration order: name, kind "
+      "(number, number_or_inf, int, enum, array4, perf: how a TOML file spells it), type, "
+      "default, range (text), lo/hi/lo_closed/hi_closed (numbers), allowed (enum names), unit, "
+      "doc.");
 }
 
 }  // namespace
 
 void wrap_params(py::module_& m) {
-  using safetrack::Integrator;
-  using safetrack::Method;
-  using safetrack::SurgeLaw;
-  using safetrack::TauCombination;
-
-  bind_enum<Method>(m, "Method", "Which controller of the paper's comparison.",
-                    {{"proposed", Method::proposed,
-                      "flexible bounds (eta from eq. 7) + CBF filter (11): the paper's method"},
-                     {"inflexible", Method::inflexible,
-                      "eta = 0 (standard PPC, the paper's comparison [9]) + CBF filter"},
-                     {"no_filter", Method::no_filter,
-                      "flexible bounds, w = w* (no CBF): the paper's Fig. 4(b)"}});
-  bind_enum<SurgeLaw>(m, "SurgeLaw", "Form of u* in eq. (8).",
-                      {{"exact", SurgeLaw::exact, "u* = A / cos(e2), exact while |e2| < pi/2"},
-                       {"previous_u", SurgeLaw::previous_u,
-                        "u* = A + 2 u_prev sin^2(e2 / 2), the printed form with the last u"}});
-  bind_enum<TauCombination>(
-      m, "TauCombination", "How the eq. (7) inputs of several obstacles are combined into tau.",
-      {{"sum", TauCombination::sum, "tau = sum of the per-obstacle inputs"},
-       {"max", TauCombination::max, "tau = max of the per-obstacle inputs"}});
-  bind_enum<Integrator>(
-      m, "Integrator", "Plant integration of eq. (1) over one zero-order hold in simulate().",
-      {{"rk4", Integrator::rk4, "classical 4th-order Runge-Kutta"},
-       {"exact", Integrator::exact, "exact circular arc for constant (u, w)"}});
+  bind_enum<safetrack::Method>(m);
+  bind_enum<safetrack::SurgeLaw>(m);
+  bind_enum<safetrack::TauCombination>(m);
+  bind_enum<safetrack::Integrator>(m);
 
   // ---- PerformanceParams --------------------------------------------------------------------
   py::class_<PerformanceParams> perf(
@@ -70,142 +229,48 @@ void wrap_params(py::module_& m) {
       "  rho(t) = (rho_0 - rho_inf) exp(-mu (t - t0)) + rho_inf,\n"
       "  e_r = (delta_r + s) rho - rho_inf s,  e_l = (delta_l - s) rho + rho_inf s,\n"
       "with s = sign(e(t0)). Plain struct: validated by ControllerParams.validate() / Controller.");
-  perf.def(py::init([](double rho_0, double rho_inf, double mu, double delta_r, double delta_l) {
-             return PerformanceParams{rho_0, rho_inf, mu, delta_r, delta_l};
-           }),
-           py::arg("rho_0") = 1.0, py::arg("rho_inf") = 0.1, py::arg("mu") = 0.2,
-           py::arg("delta_r") = 0.6, py::arg("delta_l") = 0.6,
-           "Create performance parameters (not validated here).");
-  def_value_type(perf, "PerformanceParams",
-                 field("rho_0", &PerformanceParams::rho_0, "rho(t0) [m or rad], > rho_inf"),
-                 field("rho_inf", &PerformanceParams::rho_inf, "lim rho(t) [m or rad], >= 0"),
-                 field("mu", &PerformanceParams::mu, "decay rate mu [1/s], > 0"),
-                 field("delta_r", &PerformanceParams::delta_r, "delta_r in [0, 1] (upper side)"),
-                 field("delta_l", &PerformanceParams::delta_l, "delta_l in [0, 1] (lower side)"));
+  {
+    // Positional too (PerformanceParams(13, 0.5, 0.2, 0.6, 0.6)), unlike ControllerParams.
+    const PerformanceParams d{};
+    perf.def(py::init([](double rho_0, double rho_inf, double mu, double delta_r, double delta_l) {
+               return PerformanceParams{rho_0, rho_inf, mu, delta_r, delta_l};
+             }),
+             py::arg("rho_0") = d.rho_0, py::arg("rho_inf") = d.rho_inf, py::arg("mu") = d.mu,
+             py::arg("delta_r") = d.delta_r, py::arg("delta_l") = d.delta_l,
+             "Create performance parameters (not validated here).");
+    static_assert(safetrack::field_count(safetrack::kPerformanceParamFields) == 5,
+                  "update the positional PerformanceParams constructor");
+  }
+  std::apply(
+      [&](const auto&... f) {
+        def_value_type(perf, "PerformanceParams", field(f.name, f.member, doc_of(f))...);
+      },
+      safetrack::kPerformanceParamFields);
+  perf.def_static(
+      "fields",
+      []() {
+        const PerformanceParams d{};
+        py::typing::List<py::typing::Dict<py::str, py::object>> rows;
+        safetrack::for_each_field(safetrack::kPerformanceParamFields,
+                                  [&](const auto& f) { rows.append(schema_row(f, d)); });
+        return rows;
+      },
+      "The field table, one dict per field (see ControllerParams.fields()); rho_0 must also "
+      "exceed rho_inf, and delta_r + delta_l > 0.");
 
   // ---- ControllerParams ---------------------------------------------------------------------
   py::class_<ControllerParams> cp(
       m, "ControllerParams",
       "Controller parameters (defaults: the paper's section A values). Plain struct: constructing "
       "does not validate; validate() or Controller(params) raise ValueError naming the "
-      "parameter, its value and the allowed range. Enum fields also accept their names.");
-  const ControllerParams d{};
-  cp.def(py::init([](const PerformanceParams& perf_1, const PerformanceParams& perf_2,
-                     double kappa_1, double kappa_2, double l_1, double l_2, double iota,
-                     const std::variant<TauCombination, std::string>& tau_combination,
-                     const DoublesIn<4>& tau_scale, double tau_max, double alpha,
-                     const std::variant<SurgeLaw, std::string>& surge_law,
-                     const std::variant<Method, std::string>& method, double u_max, double w_max,
-                     double e1_min, double cos_e2_min, double q_max, std::size_t max_obstacles) {
-           ControllerParams p;
-           p.perf_1 = perf_1;
-           p.perf_2 = perf_2;
-           p.kappa_1 = kappa_1;
-           p.kappa_2 = kappa_2;
-           p.l_1 = l_1;
-           p.l_2 = l_2;
-           p.iota = iota;
-           p.tau_combination = enum_from(tau_combination, "tau_combination");
-           p.tau_scale = tau_scale.v;
-           p.tau_max = tau_max;
-           p.alpha = alpha;
-           p.surge_law = enum_from(surge_law, "surge_law");
-           p.method = enum_from(method, "method");
-           p.u_max = u_max;
-           p.w_max = w_max;
-           p.e1_min = e1_min;
-           p.cos_e2_min = cos_e2_min;
-           p.q_max = q_max;
-           p.max_obstacles = max_obstacles;
-           return p;
-         }),
-         py::kw_only(), py::arg("perf_1") = d.perf_1, py::arg("perf_2") = d.perf_2,
-         py::arg("kappa_1") = d.kappa_1, py::arg("kappa_2") = d.kappa_2, py::arg("l_1") = d.l_1,
-         py::arg("l_2") = d.l_2, py::arg("iota") = d.iota,
-         py::arg("tau_combination") = d.tau_combination,
-         py::arg("tau_scale") = py::make_tuple(1.0, 1.0, 1.0, 1.0),
-         py::arg("tau_max") = d.tau_max, py::arg("alpha") = d.alpha,
-         py::arg("surge_law") = d.surge_law, py::arg("method") = d.method,
-         py::arg("u_max") = d.u_max, py::arg("w_max") = d.w_max, py::arg("e1_min") = d.e1_min,
-         py::arg("cos_e2_min") = d.cos_e2_min, py::arg("q_max") = d.q_max,
-         py::arg("max_obstacles") = d.max_obstacles,
-         "Create parameters; every field is a keyword argument with the C++ default (not "
-         "validated here).");
-  def_value_type(
-      cp, "ControllerParams",
-      field("perf_1", &ControllerParams::perf_1,
-            "Performance function of e1, eq. (3) [m]: rho_0 = 13, rho_inf = 0.5, mu = 0.2, "
-            "delta = 0.6"),
-      field("perf_2", &ControllerParams::perf_2,
-            "Performance function of e2, eq. (3) [rad]: rho_0 = 1, rho_inf = 0.1, mu = 0.2, "
-            "delta = 0.6"),
-      field("kappa_1", &ControllerParams::kappa_1, "kappa_1 of eq. (7) [1/s], > 0"),
-      field("kappa_2", &ControllerParams::kappa_2, "kappa_2 of eq. (7) [1/s], > 0"),
-      field("l_1", &ControllerParams::l_1, "L_1 of eq. (8) [1/s], > 0"),
-      field("l_2", &ControllerParams::l_2, "L_2 of eq. (8) [1/s], > 0"),
-      field("iota", &ControllerParams::iota,
-            "iota of eq. (7): tau > 0 while d_o < iota R_o; > 1"),
-      field("tau_combination", &ControllerParams::tau_combination,
-            "several obstacles: TauCombination.sum or .max (or its name)"),
-      field("tau_scale", &ControllerParams::tau_scale,
-            "factor on tau for each bound, order (1r, 1l, 2r, 2l); the paper: all 1; >= 0"),
-      field("tau_max", &ControllerParams::tau_max,
-            "cap on each obstacle's tau (finite inside R_o) [-], > 0"),
-      field("alpha", &ControllerParams::alpha,
-            "class-K gain, alpha(h) = alpha h in (10) [1/s], > 0"),
-      field("surge_law", &ControllerParams::surge_law, "form of u* in eq. (8) (SurgeLaw)"),
-      field("method", &ControllerParams::method, "which controller (Method)"),
-      field("u_max", &ControllerParams::u_max, "|u| <= u_max [m/s], > 0 (inf: no limit)"),
-      field("w_max", &ControllerParams::w_max,
-            "|w| <= w_max [rad/s], > 0 (inf: no limit); a hard box in (11)"),
-      field("e1_min", &ControllerParams::e1_min, "e1 floor for phi_d, phi_d' [m], > 0"),
-      field("cos_e2_min", &ControllerParams::cos_e2_min,
-            "floor on cos(e2) in u* = A / cos(e2), in (0, 1)"),
-      field("q_max", &ControllerParams::q_max, "saturation of |N/S| in (6), in (0, 1)"),
-      field("max_obstacles", &ControllerParams::max_obstacles,
-            "capacity preallocated for step(), in [1, 1e6]"));
-  // Redefine the enum and array fields: enums accept names, tau_scale is an ndarray copy marked
-  // read-only (so that p.tau_scale[0] = 2 fails loudly instead of changing a temporary).
-  def_enum_property(cp, "tau_combination", &ControllerParams::tau_combination,
-                    "several obstacles: TauCombination.sum or .max (or its name)");
-  def_enum_property(cp, "surge_law", &ControllerParams::surge_law,
-                    "form of u* in eq. (8) (SurgeLaw or its name)");
-  def_enum_property(cp, "method", &ControllerParams::method,
-                    "which controller (Method or its name)");
-  cp.def_property(
-      "tau_scale",
-      [](const ControllerParams& p) {
-        py::array a = to_array(p.tau_scale.begin(), 4);
-        set_readonly(a);
-        return py::array_t<double>(a);
-      },
-      [](ControllerParams& p, const DoublesIn<4>& v) { p.tau_scale = v.v; },
-      "factor on tau for each bound, order (1r, 1l, 2r, 2l); the paper: all 1; >= 0. Reads as a "
-      "read-only ndarray (4,) copy; assign a sequence of 4 to change it.");
+      "parameter, its value and the allowed range. Enum fields also accept their names. The "
+      "fields are declared once in a table (params.hpp): ControllerParams.fields().");
+  def_table_type(cp, "ControllerParams", safetrack::kControllerParamFields,
+                 "Create parameters; every field is a keyword argument with the C++ default (not "
+                 "validated here).");
   cp.def(
       "validate", [](const ControllerParams& p) { safetrack::validate(p); },
       "Raise ValueError naming the first invalid parameter, its value and the allowed range.");
-  cp.def(
-      "copy", [](const ControllerParams& p) { return ControllerParams(p); }, "A copy.");
-  cp.def(
-      "replace",
-      [](const ControllerParams& p, const py::kwargs& kwargs) {
-        py::object copy = py::cast(ControllerParams(p));
-        for (auto item : kwargs) {
-          const std::string key = item.first.cast<std::string>();
-          static const char* const names[] = {
-              "perf_1", "perf_2",    "kappa_1",   "kappa_2", "l_1",    "l_2",   "iota",
-              "tau_combination",     "tau_scale", "tau_max", "alpha",  "surge_law",
-              "method", "u_max",     "w_max",     "e1_min",  "cos_e2_min", "q_max",
-              "max_obstacles"};
-          if (std::find(std::begin(names), std::end(names), key) == std::end(names))
-            throw py::type_error("ControllerParams.replace() got an unexpected keyword argument '" +
-                                 key + "'");
-          copy.attr(key.c_str()) = item.second;
-        }
-        return copy.cast<ControllerParams>();
-      },
-      "A copy with the given fields changed, e.g. p.replace(alpha=1.0, method='inflexible').");
 }
 
 }  // namespace safetrack_py

@@ -9,53 +9,14 @@ namespace {
 
 using safetrack::SimulationResult;
 using DoubleColumn = std::vector<double> SimulationResult::*;
+using safetrack::kObstacleColumns;
+using safetrack::kStepColumns;
 
-struct ColumnInfo {
-  const char* name;
-  DoubleColumn ptr;
-  const char* doc;
-};
-
-const ColumnInfo kScalarColumns[] = {
-    {"t", &SimulationResult::t, "time of each recorded step [s]"},
-    {"x", &SimulationResult::x, "x [m]"},
-    {"y", &SimulationResult::y, "y [m]"},
-    {"phi", &SimulationResult::phi, "heading [rad] (not wrapped)"},
-    {"e1", &SimulationResult::e1, "distance error e1 [m], eq. (2)"},
-    {"e2", &SimulationResult::e2, "heading error e2 [rad], eq. (2)"},
-    {"phi_d", &SimulationResult::phi_d, "desired heading [rad]"},
-    {"e1_upper", &SimulationResult::e1_upper, "flexible upper bound ebar_1r [m], eq. (4)"},
-    {"e1_lower", &SimulationResult::e1_lower, "flexible lower bound -ebar_1l [m], eq. (4)"},
-    {"e2_upper", &SimulationResult::e2_upper, "flexible upper bound ebar_2r [rad], eq. (4)"},
-    {"e2_lower", &SimulationResult::e2_lower, "flexible lower bound -ebar_2l [rad], eq. (4)"},
-    {"e1_upper_inflexible", &SimulationResult::e1_upper_inflexible,
-     "inflexible upper bound e_1r [m], eq. (3)"},
-    {"e1_lower_inflexible", &SimulationResult::e1_lower_inflexible,
-     "inflexible lower bound -e_1l [m], eq. (3)"},
-    {"e2_upper_inflexible", &SimulationResult::e2_upper_inflexible,
-     "inflexible upper bound e_2r [rad], eq. (3)"},
-    {"e2_lower_inflexible", &SimulationResult::e2_lower_inflexible,
-     "inflexible lower bound -e_2l [rad], eq. (3)"},
-    {"eta_1r", &SimulationResult::eta_1r, "auxiliary state eta_1r, eq. (7)"},
-    {"eta_1l", &SimulationResult::eta_1l, "auxiliary state eta_1l, eq. (7)"},
-    {"eta_2r", &SimulationResult::eta_2r, "auxiliary state eta_2r, eq. (7)"},
-    {"eta_2l", &SimulationResult::eta_2l, "auxiliary state eta_2l, eq. (7)"},
-    {"zeta_1", &SimulationResult::zeta_1, "transformed error zeta_1, eq. (6)"},
-    {"zeta_2", &SimulationResult::zeta_2, "transformed error zeta_2, eq. (6)"},
-    {"tau", &SimulationResult::tau, "combined obstacle input tau, eq. (7)"},
-    {"u_star", &SimulationResult::u_star, "u* of eq. (8) [m/s]"},
-    {"w_star", &SimulationResult::w_star, "w* of eq. (8) [rad/s]"},
-    {"w_opt", &SimulationResult::w_opt, "filtered w of QP (11) [rad/s]"},
-    {"u", &SimulationResult::u, "applied surge speed [m/s]"},
-    {"w", &SimulationResult::w, "applied angular speed [rad/s]"},
-};
-
-const ColumnInfo kObstacleColumns[] = {
-    {"h", &SimulationResult::h, "h_o of eq. (9) [m^2], (rows, n_obstacles)"},
-    {"distance", &SimulationResult::distance, "d_o [m], (rows, n_obstacles)"},
-    {"cbf_a", &SimulationResult::cbf_a, "A_o of (11) [m^2], (rows, n_obstacles)"},
-    {"cbf_b", &SimulationResult::cbf_b, "b_o of (11) [m^2/s], (rows, n_obstacles)"},
-};
+std::string column_doc(const safetrack::ColumnInfo& c) {
+  std::string d = c.doc;
+  if (std::string(c.unit) != "-") d += " [" + std::string(c.unit) + "]";
+  return d;
+}
 
 //! Read-only numpy view of a recorded vector (no copy); `base` (the Python SimulationResult)
 //! keeps the buffer alive. Stored as T, exposed with element type E (uint8 -> bool).
@@ -104,7 +65,7 @@ py::dict get_state(const py::object& self) {
   const auto& r = self.cast<const SimulationResult&>();
   py::dict d;
   d["n_obstacles"] = r.n_obstacles;
-  for (const auto& c : kScalarColumns) d[c.name] = self.attr(c.name);
+  for (const auto& c : kStepColumns) d[c.name] = self.attr(c.name);
   for (const auto& c : kObstacleColumns) d[c.name] = self.attr(c.name);
   d["status"] = self.attr("status");
   d["active"] = self.attr("active");
@@ -121,9 +82,9 @@ SimulationResult set_state(const py::dict& d) {
   SimulationResult r;
   r.n_obstacles = d["n_obstacles"].cast<std::size_t>();
   const std::size_t rows = static_cast<std::size_t>(py::len(d["t"]));
-  for (const auto& c : kScalarColumns) r.*(c.ptr) = from_array<double>(d[c.name], rows, c.name);
+  for (const auto& c : kStepColumns) r.*(c.member) = from_array<double>(d[c.name], rows, c.name);
   for (const auto& c : kObstacleColumns)
-    r.*(c.ptr) = from_array<double>(d[c.name], rows * r.n_obstacles, c.name);
+    r.*(c.member) = from_array<double>(d[c.name], rows * r.n_obstacles, c.name);
   r.status = from_array<std::uint32_t>(d["status"], rows, "status");
   {
     auto a = py::array_t<bool, py::array::forcecast | py::array::c_style>::ensure(d["active"]);
@@ -150,25 +111,25 @@ void wrap_simulate(py::module_& m) {
       "Recorded signals of simulate(): row k is the state at t[k] and the command held on "
       "[t[k], t[k] + dt). Arrays are read-only views of the C++ buffers (no copy); per-obstacle "
       "arrays have shape (rows, n_obstacles) and are NaN on zero-command rows.");
-  for (const auto& c : kScalarColumns) {
-    const DoubleColumn ptr = c.ptr;
+  for (const auto& c : kStepColumns) {
+    const DoubleColumn ptr = c.member;
     sr.def_property_readonly(
         c.name,
         [ptr](const py::object& self) {
           const auto& r = self.cast<const SimulationResult&>();
           return view<double>(r.*ptr, {rows_of(r)}, self);
         },
-        (std::string(c.doc) + ", ndarray float64 (rows,)").c_str());
+        (column_doc(c) + ", ndarray float64 (rows,)").c_str());
   }
   for (const auto& c : kObstacleColumns) {
-    const DoubleColumn ptr = c.ptr;
+    const DoubleColumn ptr = c.member;
     sr.def_property_readonly(
         c.name,
         [ptr](const py::object& self) {
           const auto& r = self.cast<const SimulationResult&>();
           return obstacle_view(r, r.*ptr, self);
         },
-        (std::string(c.doc) + ", ndarray float64").c_str());
+        (column_doc(c) + ", ndarray float64 (rows, n_obstacles)").c_str());
   }
   sr.def_property_readonly(
       "active",
@@ -201,7 +162,7 @@ void wrap_simulate(py::module_& m) {
       "as_dict",
       [](const py::object& self) {
         py::typing::Dict<py::str, py::array> d;
-        for (const auto& c : kScalarColumns) d[c.name] = self.attr(c.name);
+        for (const auto& c : kStepColumns) d[c.name] = self.attr(c.name);
         d["status"] = self.attr("status");
         for (const auto& c : kObstacleColumns) d[c.name] = self.attr(c.name);
         d["active"] = self.attr("active");
@@ -219,6 +180,30 @@ void wrap_simulate(py::module_& m) {
     return s + ")";
   });
   sr.def(py::pickle(&get_state, &set_state));
+  sr.def_static(
+      "columns",
+      []() {
+        py::typing::List<py::typing::Dict<py::str, py::object>> rows;
+        auto add = [&](const char* name, const char* unit, const std::string& doc,
+                       bool per_obstacle, const char* dtype) {
+          py::dict row;
+          row["name"] = name;
+          row["unit"] = unit;
+          row["doc"] = doc;
+          row["per_obstacle"] = per_obstacle;
+          row["dtype"] = dtype;
+          rows.append(row);
+        };
+        for (const auto& c : kStepColumns) add(c.name, c.unit, c.doc, false, "float64");
+        add("status", "-", "status bits of the step", false, "uint32");
+        for (const auto& c : kObstacleColumns) add(c.name, c.unit, c.doc, true, "float64");
+        add("active", "-", "CBF row binding at the applied w", true, "bool");
+        return rows;
+      },
+      "The step-record columns (simulator.hpp, SAFETRACK_STEP_COLUMNS / "
+      "SAFETRACK_OBSTACLE_COLUMNS) in order, one dict each: name, unit, doc, per_obstacle, "
+      "dtype. The same names are the attributes of SimulationResult, the keys of "
+      "Diagnostics.record() and the CSV columns.");
 
   const safetrack::SimulationOptions defaults{};
   m.def(

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <limits>
 #include <sstream>
+#include <type_traits>
 #include <utility>
 
 #include <toml++/toml.h>
@@ -203,78 +204,71 @@ class Reader {
   std::string source_;
 };
 
-const std::vector<std::string> kPerfFields = {"rho_0", "rho_inf", "mu", "delta_r", "delta_l"};
-const std::vector<std::string> kControllerFields = {
-    "perf_1", "perf_2",  "kappa_1",         "kappa_2", "l_1",   "l_2",   "iota",
-    "tau_combination",   "tau_scale",       "tau_max", "alpha", "surge_law",
-    "method",            "u_max",           "w_max",   "e1_min", "cos_e2_min", "q_max",
-    "max_obstacles"};
-const std::vector<std::string> kMethods = {"proposed", "inflexible", "no_filter"};
+//! Names of the rows of a field table (params.hpp), in order.
+template <class Table>
+std::vector<std::string> field_names(const Table& table) {
+  std::vector<std::string> out;
+  safetrack::for_each_field(table, [&](const auto& f) { out.emplace_back(f.name); });
+  return out;
+}
+
+template <class E>
+std::vector<std::string> enum_names() {
+  std::vector<std::string> out;
+  for (const auto& v : safetrack::EnumInfo<E>::values) out.emplace_back(v.name);
+  return out;
+}
+
+const std::vector<std::string> kMethods = enum_names<safetrack::Method>();
 
 safetrack::Method method_from(const std::string& s) {
-  if (s == "inflexible") return safetrack::Method::inflexible;
-  if (s == "no_filter") return safetrack::Method::no_filter;
-  return safetrack::Method::proposed;
+  safetrack::Method m = safetrack::Method::proposed;
+  safetrack::enum_parse(s.c_str(), m);
+  return m;
 }
-const char* method_name(safetrack::Method m) {
-  switch (m) {
-    case safetrack::Method::inflexible: return "inflexible";
-    case safetrack::Method::no_filter: return "no_filter";
-    default: return "proposed";
+
+// One [controller] value by member type (params.hpp's field table drives the loop).
+void read_field(const Reader& rd, const toml::node& v, const std::string& kp, double& out,
+                const safetrack::Interval& range) {
+  out = rd.number(v, kp, range.allows_inf());
+}
+void read_field(const Reader& rd, const toml::node& v, const std::string& kp,
+                safetrack::BoundArray& out, const safetrack::Interval&) {
+  const auto a = rd.vector(v, kp, static_cast<int>(out.size()));
+  std::copy(a.begin(), a.end(), out.begin());
+}
+void read_field(const Reader& rd, const toml::node& v, const std::string& kp, std::size_t& out,
+                const safetrack::Interval& range) {
+  const std::int64_t n = rd.integer(v, kp);
+  if (!range.contains(static_cast<double>(n)))
+    rd.fail(kp, std::to_string(n) + " is out of range; allowed: " + range.str(), &v);
+  out = static_cast<std::size_t>(n);
+}
+void read_field(const Reader& rd, const toml::node& v, const std::string& kp,
+                safetrack::PerformanceParams& out, const safetrack::Interval&) {
+  const toml::table& pt = rd.table(v, kp);
+  rd.keys(pt, kp, field_names(safetrack::kPerformanceParamFields));
+  for (auto&& [fk, fv] : pt) {
+    const std::string f(fk.str());
+    safetrack::for_each_field(safetrack::kPerformanceParamFields, [&](const auto& pf) {
+      if (f == pf.name) out.*(pf.member) = rd.number(fv, kp + "." + f);
+    });
   }
+}
+template <class E, class = std::enable_if_t<std::is_enum_v<E>>>
+void read_field(const Reader& rd, const toml::node& v, const std::string& kp, E& out,
+                const safetrack::Interval&) {
+  safetrack::enum_parse(rd.choice(v, kp, enum_names<E>()).c_str(), out);
 }
 
 void apply_controller(const Reader& rd, const toml::table& t, const std::string& path,
                       safetrack::ControllerParams& p) {
-  rd.keys(t, path, kControllerFields);
+  rd.keys(t, path, field_names(safetrack::kControllerParamFields));
   for (auto&& [k, v] : t) {
     const std::string key(k.str());
-    const std::string kp = path + "." + key;
-    if (key == "perf_1" || key == "perf_2") {
-      const toml::table& pt = rd.table(v, kp);
-      rd.keys(pt, kp, kPerfFields);
-      safetrack::PerformanceParams& pp = key == "perf_1" ? p.perf_1 : p.perf_2;
-      for (auto&& [fk, fv] : pt) {
-        const std::string f(fk.str());
-        const double x = rd.number(fv, kp + "." + f);
-        if (f == "rho_0") pp.rho_0 = x;
-        else if (f == "rho_inf") pp.rho_inf = x;
-        else if (f == "mu") pp.mu = x;
-        else if (f == "delta_r") pp.delta_r = x;
-        else pp.delta_l = x;
-      }
-    } else if (key == "tau_combination") {
-      p.tau_combination = rd.choice(v, kp, {"sum", "max"}) == "sum" ? safetrack::TauCombination::sum
-                                                                    : safetrack::TauCombination::max;
-    } else if (key == "surge_law") {
-      p.surge_law = rd.choice(v, kp, {"exact", "previous_u"}) == "exact"
-                        ? safetrack::SurgeLaw::exact
-                        : safetrack::SurgeLaw::previous_u;
-    } else if (key == "method") {
-      p.method = method_from(rd.choice(v, kp, kMethods));
-    } else if (key == "tau_scale") {
-      const auto a = rd.vector(v, kp, 4);
-      std::copy(a.begin(), a.end(), p.tau_scale.begin());
-    } else if (key == "max_obstacles") {
-      const std::int64_t n = rd.integer(v, kp);
-      if (n < 1 || n > 1000000) rd.fail(kp, std::to_string(n) + " is out of range; allowed: [1, 1000000]", &v);
-      p.max_obstacles = static_cast<std::size_t>(n);
-    } else {
-      const bool inf_ok = key == "u_max" || key == "w_max";
-      const double x = rd.number(v, kp, inf_ok);
-      if (key == "kappa_1") p.kappa_1 = x;
-      else if (key == "kappa_2") p.kappa_2 = x;
-      else if (key == "l_1") p.l_1 = x;
-      else if (key == "l_2") p.l_2 = x;
-      else if (key == "iota") p.iota = x;
-      else if (key == "tau_max") p.tau_max = x;
-      else if (key == "alpha") p.alpha = x;
-      else if (key == "u_max") p.u_max = x;
-      else if (key == "w_max") p.w_max = x;
-      else if (key == "e1_min") p.e1_min = x;
-      else if (key == "cos_e2_min") p.cos_e2_min = x;
-      else p.q_max = x;
-    }
+    safetrack::for_each_field(safetrack::kControllerParamFields, [&](const auto& f) {
+      if (key == f.name) read_field(rd, v, path + "." + key, p.*(f.member), f.range);
+    });
   }
 }
 
@@ -670,10 +664,22 @@ std::string toml_vec(std::initializer_list<double> v) {
 }
 std::string toml_vec(const safetrack::Vec2& v) { return toml_vec({v.x(), v.y()}); }
 
-std::string toml_perf(const safetrack::PerformanceParams& p) {
-  return "{ rho_0 = " + toml_float(p.rho_0) + ", rho_inf = " + toml_float(p.rho_inf) +
-         ", mu = " + toml_float(p.mu) + ", delta_r = " + toml_float(p.delta_r) +
-         ", delta_l = " + toml_float(p.delta_l) + " }";
+// One [controller] value as TOML, by member type (params.hpp's field table drives the loop).
+std::string toml_value(double v) { return toml_limit(v); }
+std::string toml_value(std::size_t v) { return std::to_string(v); }
+std::string toml_value(const safetrack::BoundArray& v) {
+  return toml_vec({v[0], v[1], v[2], v[3]});
+}
+std::string toml_value(const safetrack::PerformanceParams& p) {
+  std::string out;
+  safetrack::for_each_field(safetrack::kPerformanceParamFields, [&](const auto& f) {
+    out += (out.empty() ? "{ " : ", ") + std::string(f.name) + " = " + toml_float(p.*(f.member));
+  });
+  return out + " }";
+}
+template <class E, class = std::enable_if_t<std::is_enum_v<E>>>
+std::string toml_value(E v) {
+  return toml_string(safetrack::enum_name(v));
 }
 
 class Emitter {
@@ -763,27 +769,9 @@ std::string to_toml(const BridgeConfig& c) {
     e.num("beta", o.obstacle.beta);
   }
 
-  const safetrack::ControllerParams& p = c.params;
   e.section("[controller]");
-  e.kv("perf_1", toml_perf(p.perf_1));
-  e.kv("perf_2", toml_perf(p.perf_2));
-  e.num("kappa_1", p.kappa_1);
-  e.num("kappa_2", p.kappa_2);
-  e.num("l_1", p.l_1);
-  e.num("l_2", p.l_2);
-  e.num("iota", p.iota);
-  e.str("tau_combination", p.tau_combination == safetrack::TauCombination::sum ? "sum" : "max");
-  e.kv("tau_scale", toml_vec({p.tau_scale[0], p.tau_scale[1], p.tau_scale[2], p.tau_scale[3]}));
-  e.num("tau_max", p.tau_max);
-  e.num("alpha", p.alpha);
-  e.str("surge_law", p.surge_law == safetrack::SurgeLaw::exact ? "exact" : "previous_u");
-  e.str("method", method_name(p.method));
-  e.kv("u_max", toml_limit(p.u_max));
-  e.kv("w_max", toml_limit(p.w_max));
-  e.num("e1_min", p.e1_min);
-  e.num("cos_e2_min", p.cos_e2_min);
-  e.num("q_max", p.q_max);
-  e.kv("max_obstacles", std::to_string(p.max_obstacles));
+  safetrack::for_each_field(safetrack::kControllerParamFields,
+                            [&](const auto& f) { e.kv(f.name, toml_value(c.params.*(f.member))); });
 
   e.section("[lcm]");
   e.str("url", c.url);

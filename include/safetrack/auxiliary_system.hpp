@@ -11,12 +11,10 @@
 #include <algorithm>
 #include <cmath>
 
+#include "safetrack/enums.hpp"
 #include "safetrack/types.hpp"
 
 namespace safetrack {
-
-//! How the inputs of several obstacles are combined into one tau.
-enum class TauCombination { sum, max };
 
 //! Obstacle-proximity input of eq. (7) for one obstacle at distance d [m] with radius R [m];
 //! zero outside iota R; capped at tau_max (finite also when d <= R, inside the obstacle).

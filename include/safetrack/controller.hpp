@@ -57,6 +57,7 @@ struct ErrorSignals {
 //! (resized within the capacity reserved at construction: no allocation).
 struct Diagnostics {
   double t = 0.0;
+  Pose pose;             //!< the pose the step was computed from
   ErrorSignals err[2];   //!< [0] distance error e1, [1] heading error e2
   double phi_d = 0.0;    //!< desired heading (held while e1 < e1_min) [rad]
   double phi_d_dot = 0.0;  //!< [rad/s], with the applied u
@@ -167,6 +168,7 @@ class Controller {
                double dt) noexcept {
     if (!(dt > 0.0) || !std::isfinite(dt)) {
       diag_.t = t;
+      diag_.pose = pose;
       diag_.resize(0);
       return fail(status::invalid_input);
     }
@@ -177,143 +179,32 @@ class Controller {
 
   //! Compute the command and all diagnostics at (t, pose) from the current eta without changing
   //! the controller state (eta' is in diagnostics().err[i].eta_*_dot). step() = evaluate + advance.
+  //! The equations in order: errors (2), obstacle input tau (7), funnels (3)-(4), transformation
+  //! (6) and eta' (7), guidance u* and w* (8), CBF rows (9)-(10), filter (11).
   Command evaluate(double t, const Pose& pose, const ReferenceSample& ref,
                    Span<Obstacle> obstacles) noexcept {
     Diagnostics& d = diag_;
     d.t = t;
+    d.pose = pose;
     d.resize(0);
     d.status = status::ok;
     if (!reset_) return fail(status::not_reset);
     if (obstacles.size > params_.max_obstacles) return fail(status::too_many_obstacles);
-    bool finite = std::isfinite(t) && t >= t0_ && all_finite(pose) && all_finite(ref);
-    for (std::size_t k = 0; finite && k < obstacles.size; ++k) {
-      const Obstacle& o = obstacles[k];
-      finite = o.finite() && o.radius > 0.0 && o.margin >= 0.0 && o.beta >= 0.0;
-    }
-    if (!finite) return fail(status::invalid_input);
+    if (!inputs_valid(t, pose, ref, obstacles)) return fail(status::invalid_input);
     std::uint32_t st = status::ok;
-    const ControllerParams& P = params_;
-    const double elapsed = t - t0_;
-
-    // Tracking errors (2), guarded at small e1.
-    TrackingErrors te = tracking_errors(pose, ref.position);
-    if (te.e1 < P.e1_min) {
-      st |= status::e1_floor;
-      te.phi_d = phi_d_last_;
-      te.e2 = wrap_angle(te.phi_d - pose.phi);
-    }
-    d.phi_d = te.phi_d;
-
     d.resize(obstacles.size);
-    // Obstacle proximity input tau (7).
-    double tau = 0.0;
-    for (std::size_t k = 0; k < obstacles.size; ++k) {
-      const Obstacle& o = obstacles[k];
-      const double dx = o.position.x() - pose.x, dy = o.position.y() - pose.y;
-      const double dist = std::sqrt(dx * dx + dy * dy);
-      d.distance[k] = dist;
-      const double tk = proximity_tau(dist, o.radius, P.iota, P.tau_max);
-      d.tau_o[k] = tk;
-      tau = (P.tau_combination == TauCombination::sum) ? tau + tk : std::max(tau, tk);
-    }
-    const bool flexible = P.method != Method::inflexible;
-    d.tau = flexible ? tau : 0.0;
 
-    // Performance functions (3), flexible bounds (4), transformation (6) for both errors.
-    const double e[2] = {te.e1, te.e2};
-    const PerformanceParams* pp[2] = {&P.perf_1, &P.perf_2};
-    for (int i = 0; i < 2; ++i) {
-      ErrorSignals& s = d.err[i];
-      s.e = e[i];
-      s.sign = sign_[i];
-      s.inflexible = inflexible_bounds(*pp[i], sign_[i], elapsed);
-      s.eta_r = flexible ? eta_[2 * i] : 0.0;
-      s.eta_l = flexible ? eta_[2 * i + 1] : 0.0;
-      s.tau_r = d.tau * P.tau_scale[2 * i];
-      s.tau_l = d.tau * P.tau_scale[2 * i + 1];
-      s.ebar_r = s.inflexible.e_r + s.eta_r;
-      s.ebar_l = s.inflexible.e_l + s.eta_l;
-      s.transform = transform_error(s.e, s.ebar_r, s.ebar_l, P.q_max);
-      if (s.transform.saturated) st |= status::bound_violation;
-      const double kappa = i == 0 ? P.kappa_1 : P.kappa_2;
-      if (flexible) {
-        const AuxiliaryGains g = auxiliary_gains(s.e, s.ebar_r, s.ebar_l);
-        s.gain_r = g.c_r;
-        s.gain_l = g.c_l;
-        s.eta_r_dot = eta_rate(g.c_r, kappa, s.eta_r, s.tau_r);
-        s.eta_l_dot = eta_rate(g.c_l, kappa, s.eta_l, s.tau_l);
-      } else {
-        s.gain_r = s.gain_l = 0.0;
-        s.eta_r_dot = s.eta_l_dot = 0.0;
-      }
-    }
-    ErrorSignals& s1 = d.err[0];
-    ErrorSignals& s2 = d.err[1];
-
-    // Surge law (8).
-    d.a_surge = guidance_feedback(P.l_1, P.kappa_1, s1.transform, s1.inflexible, s1.eta_r,
-                                  s1.eta_l, s1.tau_r, s1.tau_l) +
-                reference_radial_speed(te.phi_d, ref.velocity);
-    if (P.surge_law == SurgeLaw::exact) {
-      // u* = A / cos(e2) written as A cos(e2) / max(cos^2, cos_min^2): exact (either sign of
-      // cos e2) while |cos e2| >= cos_e2_min, continuous and bounded inside that band.
-      const double c = std::cos(te.e2);
-      const double c2 = c * c, m2 = P.cos_e2_min * P.cos_e2_min;
-      if (c2 < m2) st |= status::e2_singular;
-      d.u_star = d.a_surge * c / std::max(c2, m2);
-    } else {
-      const double s = std::sin(0.5 * te.e2);
-      d.u_star = d.a_surge + 2.0 * u_prev_ * s * s;
-    }
-    d.u = d.u_star;
-    if (std::abs(d.u) > P.u_max) {
-      st |= status::u_saturated;
-      d.u = std::copysign(P.u_max, d.u_star);
-    }
-
-    // Heading law (8), phi_d' with the applied u.
-    // While e1 < e1_min phi_d is held, so its derivative is 0.
-    d.phi_d_dot = (st & status::e1_floor) ? 0.0 : phi_d_dot(te.e1, te.phi_d, te.e2, ref.velocity, d.u);
-    d.w_star = guidance_feedback(P.l_2, P.kappa_2, s2.transform, s2.inflexible, s2.eta_r,
-                                 s2.eta_l, s2.tau_r, s2.tau_l) +
-               d.phi_d_dot;
-
-    // CBF rows (9)-(10) with the applied u, and the filter (11).
-    const std::size_t n = obstacles.size;
-    const double cphi = std::cos(pose.phi), sphi = std::sin(pose.phi);
-    for (std::size_t k = 0; k < n; ++k) {
-      const CbfRow r =
-          detail::cbf_row_impl(pose.x, pose.y, cphi, sphi, d.u, obstacles[k], P.alpha, false);
-      d.h[k] = r.h;
-      d.a[k] = r.a;
-      d.b[k] = r.b;
-    }
+    const TrackingErrors te = guarded_errors(pose, ref, st);  // (2)
+    obstacle_input(pose, obstacles);                          // tau of (7)
+    funnels(te, t - t0_, st);                                 // (3), (4), (6), eta' of (7)
+    surge_law(te, ref, st);                                   // u* of (8), |u| <= u_max
+    heading_law(te, ref, st);                                 // w* of (8)
+    cbf_rows(pose, obstacles);                                // (9)-(10)
     if (!std::isfinite(d.w_star) || !std::isfinite(d.u)) return fail(st | status::numerical_failure);
-    if (P.method == Method::no_filter) {
-      d.filter = FilterResult{};
-      d.filter.w_unboxed = d.w_star;
-      d.filter.w = std::clamp(d.w_star, -P.w_max, P.w_max);
-      d.filter.modified = d.filter.w != d.w_star;
-      for (std::size_t k = 0; k < n; ++k) {
-        d.violation[k] = std::max(0.0, d.a[k] * d.filter.w - d.b[k]);
-      }
-    } else {
-      d.filter = filter_.solve(d.w_star, d.a.data(), d.b.data(), n, P.w_max, d.violation.data());
-      if (!d.filter.feasible) st |= status::filter_infeasible;
-      if (d.filter.w_unboxed != d.w_star) st |= status::filter_active;
-    }
-    if (d.filter.w != d.filter.w_unboxed) st |= status::w_saturated;
-    d.w_opt = d.filter.w;
-    d.w = d.filter.w;
-    for (std::size_t k = 0; k < n; ++k) {
-      const double tol = 1e-9 * (1.0 + std::abs(d.b[k]));
-      d.infeasible[k] = d.violation[k] > tol;
-      d.active[k] = d.a[k] != 0.0 && d.a[k] * d.w >= d.b[k] - tol;
-    }
-
+    filter(obstacles.size, st);                               // (11)
     // Error rates with the applied command (for diagnostics and tests).
-    s1.e_dot = e1_dot(te.phi_d, te.e2, ref.velocity, d.u);
-    s2.e_dot = d.phi_d_dot - d.w;
+    d.err[0].e_dot = e1_dot(te.phi_d, te.e2, ref.velocity, d.u);
+    d.err[1].e_dot = d.phi_d_dot - d.w;
 
     if (!std::isfinite(d.u) || !std::isfinite(d.w)) return fail(st | status::numerical_failure);
     d.status = st;
@@ -340,6 +231,147 @@ class Controller {
     diag_.status = st;
     diag_.u = diag_.w = diag_.u_star = diag_.w_star = diag_.w_opt = 0.0;
     return Command{0.0, 0.0, st};
+  }
+
+  //! Finite time at or after t0, finite pose and reference, every obstacle valid.
+  bool inputs_valid(double t, const Pose& pose, const ReferenceSample& ref,
+                    Span<Obstacle> obstacles) const noexcept {
+    if (!(std::isfinite(t) && t >= t0_ && all_finite(pose) && all_finite(ref))) return false;
+    for (const Obstacle& o : obstacles)
+      if (!obstacle_valid(o)) return false;
+    return true;
+  }
+
+  //! Eq. (2); while e1 < e1_min, phi_d is held at its last value (status e1_floor).
+  TrackingErrors guarded_errors(const Pose& pose, const ReferenceSample& ref,
+                                std::uint32_t& st) noexcept {
+    TrackingErrors te = tracking_errors(pose, ref.position);
+    if (te.e1 < params_.e1_min) {
+      st |= status::e1_floor;
+      te.phi_d = phi_d_last_;
+      te.e2 = wrap_angle(te.phi_d - pose.phi);
+    }
+    diag_.phi_d = te.phi_d;
+    return te;
+  }
+
+  //! The obstacle-proximity input tau of eq. (7), per obstacle and combined (sum or max); zero
+  //! for the inflexible method.
+  void obstacle_input(const Pose& pose, Span<Obstacle> obstacles) noexcept {
+    Diagnostics& d = diag_;
+    const ControllerParams& P = params_;
+    double tau = 0.0;
+    for (std::size_t k = 0; k < obstacles.size; ++k) {
+      const Obstacle& o = obstacles[k];
+      const double dx = o.position.x() - pose.x, dy = o.position.y() - pose.y;
+      const double dist = std::sqrt(dx * dx + dy * dy);
+      d.distance[k] = dist;
+      const double tk = proximity_tau(dist, o.radius, P.iota, P.tau_max);
+      d.tau_o[k] = tk;
+      tau = (P.tau_combination == TauCombination::sum) ? tau + tk : std::max(tau, tk);
+    }
+    d.tau = P.method != Method::inflexible ? tau : 0.0;
+  }
+
+  //! For both errors: inflexible bounds (3), flexible bounds (4), transformation (6), and the
+  //! gains and rates of the auxiliary system (7).
+  void funnels(const TrackingErrors& te, double elapsed, std::uint32_t& st) noexcept {
+    Diagnostics& d = diag_;
+    const ControllerParams& P = params_;
+    const bool flexible = P.method != Method::inflexible;
+    const double e[2] = {te.e1, te.e2};
+    const PerformanceParams* pp[2] = {&P.perf_1, &P.perf_2};
+    const double kappa[2] = {P.kappa_1, P.kappa_2};
+    for (int i = 0; i < 2; ++i) {
+      ErrorSignals& s = d.err[i];
+      s.e = e[i];
+      s.sign = sign_[i];
+      s.inflexible = inflexible_bounds(*pp[i], sign_[i], elapsed);
+      s.eta_r = flexible ? eta_[2 * i] : 0.0;
+      s.eta_l = flexible ? eta_[2 * i + 1] : 0.0;
+      s.tau_r = d.tau * P.tau_scale[2 * i];
+      s.tau_l = d.tau * P.tau_scale[2 * i + 1];
+      const FlexibleBounds fb = flexible_bounds(s.inflexible, s.eta_r, s.eta_l);
+      s.ebar_r = fb.ebar_r;
+      s.ebar_l = fb.ebar_l;
+      s.transform = transform_error(s.e, s.ebar_r, s.ebar_l, P.q_max);
+      if (s.transform.saturated) st |= status::bound_violation;
+      if (flexible) {
+        const AuxiliaryGains g = auxiliary_gains(s.e, s.ebar_r, s.ebar_l);
+        s.gain_r = g.c_r;
+        s.gain_l = g.c_l;
+        s.eta_r_dot = eta_rate(g.c_r, kappa[i], s.eta_r, s.tau_r);
+        s.eta_l_dot = eta_rate(g.c_l, kappa[i], s.eta_l, s.tau_l);
+      } else {
+        s.gain_r = s.gain_l = 0.0;
+        s.eta_r_dot = s.eta_l_dot = 0.0;
+      }
+    }
+  }
+
+  //! The surge law of eq. (8): A, u* (exact or previous-u form), then |u| <= u_max.
+  void surge_law(const TrackingErrors& te, const ReferenceSample& ref, std::uint32_t& st) noexcept {
+    Diagnostics& d = diag_;
+    const ControllerParams& P = params_;
+    const ErrorSignals& s1 = d.err[0];
+    d.a_surge = guidance_feedback(P.l_1, P.kappa_1, s1.transform, s1.inflexible, s1.eta_r,
+                                  s1.eta_l, s1.tau_r, s1.tau_l) +
+                reference_radial_speed(te.phi_d, ref.velocity);
+    const SurgeSpeed u = surge_speed(P.surge_law, d.a_surge, te.e2, P.cos_e2_min, u_prev_);
+    if (u.singular) st |= status::e2_singular;
+    d.u_star = u.u_star;
+    d.u = d.u_star;
+    if (std::abs(d.u) > P.u_max) {
+      st |= status::u_saturated;
+      d.u = std::copysign(P.u_max, d.u_star);
+    }
+  }
+
+  //! The heading law of eq. (8), with phi_d' evaluated at the applied u (0 while e1 < e1_min,
+  //! phi_d being held).
+  void heading_law(const TrackingErrors& te, const ReferenceSample& ref, std::uint32_t st) noexcept {
+    Diagnostics& d = diag_;
+    const ControllerParams& P = params_;
+    const ErrorSignals& s2 = d.err[1];
+    d.phi_d_dot = (st & status::e1_floor) ? 0.0 : phi_d_dot(te.e1, te.phi_d, te.e2, ref.velocity, d.u);
+    d.w_star = guidance_feedback(P.l_2, P.kappa_2, s2.transform, s2.inflexible, s2.eta_r,
+                                 s2.eta_l, s2.tau_r, s2.tau_l) +
+               d.phi_d_dot;
+  }
+
+  //! The CBF (9) of every obstacle and its row A_o w <= b_o of (11) (10), with the applied u.
+  void cbf_rows(const Pose& pose, Span<Obstacle> obstacles) noexcept {
+    Diagnostics& d = diag_;
+    const double cphi = std::cos(pose.phi), sphi = std::sin(pose.phi);
+    for (std::size_t k = 0; k < obstacles.size; ++k) {
+      const CbfRow r =
+          detail::cbf_row_impl(pose.x, pose.y, cphi, sphi, d.u, obstacles[k], params_.alpha, false);
+      d.h[k] = r.h;
+      d.a[k] = r.a;
+      d.b[k] = r.b;
+    }
+  }
+
+  //! QP (11) in closed form (or w = w* for the no-filter method), the applied w, and which rows
+  //! bind or are violated.
+  void filter(std::size_t n, std::uint32_t& st) noexcept {
+    Diagnostics& d = diag_;
+    const ControllerParams& P = params_;
+    if (P.method == Method::no_filter) {
+      d.filter = unfiltered(d.w_star, d.a.data(), d.b.data(), n, P.w_max, d.violation.data());
+    } else {
+      d.filter = filter_.solve(d.w_star, d.a.data(), d.b.data(), n, P.w_max, d.violation.data());
+      if (!d.filter.feasible) st |= status::filter_infeasible;
+      if (d.filter.w_unboxed != d.w_star) st |= status::filter_active;
+    }
+    if (d.filter.w != d.filter.w_unboxed) st |= status::w_saturated;
+    d.w_opt = d.filter.w;
+    d.w = d.filter.w;
+    for (std::size_t k = 0; k < n; ++k) {
+      const double tol = row_tolerance(d.b[k]);
+      d.infeasible[k] = d.violation[k] > tol;
+      d.active[k] = d.a[k] != 0.0 && d.a[k] * d.w >= d.b[k] - tol;
+    }
   }
 
   ControllerParams params_;

@@ -21,6 +21,13 @@
 
 namespace safetrack {
 
+//! Relative tolerance of a constraint row of (11): A w - b counts as violated above
+//! kRowTolerance (1 + |b|), as binding within it. The one tolerance of the filter.
+inline constexpr double kRowTolerance = 1e-9;
+
+//! kRowTolerance (1 + |b|) [m^2/s].
+inline double row_tolerance(double b) { return kRowTolerance * (1.0 + std::abs(b)); }
+
 struct FilterResult {
   double w = 0.0;          //!< filtered angular speed w_opt [rad/s]
   double w_unboxed = 0.0;  //!< the solution before the box |w| <= w_max was applied [rad/s]
@@ -31,6 +38,18 @@ struct FilterResult {
   int violated = 0;        //!< rows with A w - b > tolerance at the returned w
   double max_violation = 0.0;  //!< max_k (A_k w - b_k)_+ at the returned w [m^2/s]
 };
+
+//! Method::no_filter, the comparison without (11): w = w* clipped to the box |w| <= w_max; the
+//! rows' violations (A_k w - b_k)_+ at that w are still reported in `violation` (n values).
+inline FilterResult unfiltered(double w_star, const double* a, const double* b, std::size_t n,
+                               double w_max, double* violation) noexcept {
+  FilterResult r;
+  r.w_unboxed = w_star;
+  r.w = std::clamp(w_star, -w_max, w_max);
+  r.modified = r.w != w_star;
+  for (std::size_t k = 0; k < n; ++k) violation[k] = std::max(0.0, a[k] * r.w - b[k]);
+  return r;
+}
 
 //! Analytic filter with a preallocated workspace: solve() does not allocate while n <= capacity.
 class AngularSpeedFilter {
@@ -44,7 +63,7 @@ class AngularSpeedFilter {
   //! Precondition: n <= capacity(), finite inputs (the Controller checks both).
   FilterResult solve(double w_star, const double* a, const double* b, std::size_t n,
                      double w_max = kInf, double* violation = nullptr,
-                     double tol = 1e-9) noexcept {
+                     double tol = kRowTolerance) noexcept {
     FilterResult r;
     bool zero_row_violated = false;
     for (std::size_t k = 0; k < n; ++k) {

@@ -10,9 +10,21 @@
 #include <algorithm>
 #include <cmath>
 
+#include "safetrack/performance_function.hpp"
 #include "safetrack/types.hpp"
 
 namespace safetrack {
+
+//! The flexible bounds of eq. (4) for one error: the band is (-ebar_l, ebar_r).
+struct FlexibleBounds {
+  double ebar_r = 0.0;  //!< ebar_r = e_r + eta_r
+  double ebar_l = 0.0;  //!< ebar_l = e_l + eta_l
+};
+
+//! Eq. (4): the inflexible bounds (3) widened by the auxiliary states eta_r, eta_l >= 0 (7).
+inline FlexibleBounds flexible_bounds(const InflexibleBounds& b, double eta_r, double eta_l) {
+  return {b.e_r + eta_r, b.e_l + eta_l};
+}
 
 //! Result of the transformation (6) for one error.
 struct Transformed {

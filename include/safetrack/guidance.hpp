@@ -10,16 +10,38 @@
 //! With these, zeta_1' = -L1 zeta_1 and zeta_2' = -L2 zeta_2 + Lam_2 (w* - w), eq. (12).
 //! The tau_l - tau_r terms vanish for the paper's tau_r = tau_l; they keep (12) exact otherwise.
 
+#include <algorithm>
+#include <cmath>
+
+#include "safetrack/enums.hpp"
 #include "safetrack/flexible_bounds.hpp"
 #include "safetrack/performance_function.hpp"
 
 namespace safetrack {
 
-//! Which form of u* in eq. (8).
-enum class SurgeLaw {
-  exact,       //!< u* = A / cos(e2), exact while |e2| < pi/2
-  previous_u,  //!< u* = A + 2 u_prev sin^2(e2 / 2), the printed form with the last applied u
+//! u* of eq. (8) from A (see the file comment) and whether |cos e2| < cos_e2_min.
+struct SurgeSpeed {
+  double u_star = 0.0;    //!< [m/s]
+  bool singular = false;  //!< exact law only: |cos(e2)| < cos_e2_min (status e2_singular)
 };
+
+//! The surge part of eq. (8). Exact law: u* = A / cos(e2), written A cos(e2) / max(cos^2(e2),
+//! cos_e2_min^2): exact (either sign of cos e2) while |cos e2| >= cos_e2_min, continuous and
+//! bounded inside that band. Previous-u law: u* = A + 2 u_prev sin^2(e2 / 2).
+inline SurgeSpeed surge_speed(SurgeLaw law, double a_surge, double e2, double cos_e2_min,
+                              double u_prev) {
+  SurgeSpeed s;
+  if (law == SurgeLaw::exact) {
+    const double c = std::cos(e2);
+    const double c2 = c * c, m2 = cos_e2_min * cos_e2_min;
+    s.singular = c2 < m2;
+    s.u_star = a_surge * c / std::max(c2, m2);
+  } else {
+    const double h = std::sin(0.5 * e2);
+    s.u_star = a_surge + 2.0 * u_prev * h * h;
+  }
+  return s;
+}
 
 //! The part of eq. (8) that does not depend on the robot's own speed, for error i:
 //! (L zeta + Lam_r e_r' + Lam_l e_l') / Lam + kappa (eta_r - eta_l) + tau_l - tau_r

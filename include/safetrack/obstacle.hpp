@@ -27,8 +27,16 @@ struct Obstacle {
   }
 };
 
-//! Reason an obstacle's parameters are invalid, or an empty string when they are valid.
+//! The one validity check of an obstacle: finite centre and velocity, R_o in (0, inf),
+//! rho_o and beta_o in [0, inf). No allocation (used on the real-time path).
+inline bool obstacle_valid(const Obstacle& o) noexcept {
+  return o.finite() && o.radius > 0.0 && o.margin >= 0.0 && o.beta >= 0.0;
+}
+
+//! Reason an obstacle's parameters are invalid (which part of obstacle_valid fails), or an
+//! empty string when they are valid.
 inline std::string obstacle_error(const Obstacle& o) {
+  if (obstacle_valid(o)) return {};
   if (!o.position.allFinite()) return "obstacle position must be finite";
   if (!o.velocity.allFinite()) return "obstacle velocity must be finite";
   if (!(o.radius > 0.0) || !std::isfinite(o.radius))

@@ -1,8 +1,13 @@
 #pragma once
 //! \file params.hpp
-//! Controller parameters (plain struct, documented fields) and their validation.
-//! Defaults are the paper's section A values, with the four values the paper omits fixed as in
-//! the reproduction issue (iota = 4, mu_2 = 0.2; R_o, rho_o belong to the obstacles).
+//! Controller parameters, declared once as a field table (SAFETRACK_CONTROLLER_PARAMS: type,
+//! name, default, allowed range, unit, doc). The table generates the struct, validate(), and is
+//! visited by the Python bindings (keyword arguments, fields, repr, pickle, replace,
+//! ControllerParams.fields()), the TOML reader/writer of [controller] / [presets.<name>] (the
+//! LCM bridge in C++, safetrack.scenarios in Python). Adding a parameter is one row here (plus
+//! its use in the equations).
+//! Defaults are the paper's section A values, with the values the paper omits fixed as in the
+//! reproduction (iota = 4, mu_2 = 0.2; R_o, rho_o belong to the obstacles).
 
 #include <array>
 #include <cmath>
@@ -10,48 +15,130 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <tuple>
+#include <type_traits>
 
-#include "safetrack/auxiliary_system.hpp"
-#include "safetrack/guidance.hpp"
+#include "safetrack/enums.hpp"
 #include "safetrack/performance_function.hpp"
 #include "safetrack/types.hpp"
 
 namespace safetrack {
 
-//! Which controller of the paper's comparison.
-enum class Method {
-  proposed,    //!< flexible bounds (eta from eq. 7) + CBF filter (11): the paper's method
-  inflexible,  //!< eta = 0 (standard PPC, the paper's comparison [9]) + CBF filter
-  no_filter,   //!< flexible bounds, w = w* (no CBF): the paper's Fig. 4(b)
+//! An allowed interval of a parameter; rendered "(0, inf)", "[0, 1]", "(0, inf]". NaN is never
+//! inside; +inf only when hi = inf is closed.
+struct Interval {
+  double lo = -kInf;
+  double hi = kInf;
+  bool lo_closed = false;
+  bool hi_closed = false;
+
+  constexpr bool contains(double v) const {
+    return (lo_closed ? v >= lo : v > lo) && (hi_closed ? v <= hi : v < hi);
+  }
+  //! The value +inf is allowed (TOML spells it "inf").
+  constexpr bool allows_inf() const { return hi_closed && hi == kInf; }
+  std::string str() const;
 };
 
-//! Index of each of the four flexible bounds in tau_scale and eta arrays.
-enum BoundIndex : std::size_t { b1r = 0, b1l = 1, b2r = 2, b2l = 3 };
+namespace ranges {
+inline constexpr Interval positive{0.0, kInf, false, false};           //!< (0, inf)
+inline constexpr Interval positive_or_inf{0.0, kInf, false, true};     //!< (0, inf]: inf = none
+inline constexpr Interval non_negative{0.0, kInf, true, false};        //!< [0, inf)
+inline constexpr Interval above_one{1.0, kInf, false, false};          //!< (1, inf)
+inline constexpr Interval unit_open{0.0, 1.0, false, false};           //!< (0, 1)
+inline constexpr Interval unit_closed{0.0, 1.0, true, true};           //!< [0, 1]
+inline constexpr Interval capacity{1.0, 1e6, true, true};              //!< [1, 1000000]
+inline constexpr Interval any{-kInf, kInf, false, false};  //!< no numeric range (enums, tables)
+}  // namespace ranges
 
+//! Four values, one per flexible bound, in the order (1r, 1l, 2r, 2l) (BoundIndex).
+using BoundArray = std::array<double, 4>;
+
+//! One row of a field table: a data member of T with its allowed range, unit and doc.
+//! For a BoundArray the range applies to each element; enums are checked against their values.
+template <class T, class M>
+struct Field {
+  using owner_type = T;
+  using member_type = M;
+  const char* name;
+  M T::*member;
+  Interval range;
+  const char* unit;  //!< "m", "rad", "1/s", "-" for dimensionless
+  const char* doc;
+};
+
+// clang-format off
+//! The ControllerParams table. X(type, name, default, range, unit, doc); order = declaration
+//! order (= pickle order).
+#define SAFETRACK_CONTROLLER_PARAMS(X)                                                          \
+  X(PerformanceParams, perf_1, (PerformanceParams{13.0, 0.5, 0.2, 0.6, 0.6}), ranges::any, "m",  \
+    "performance function of e1, eq. (3): rho_0 = 13, rho_inf = 0.5, mu = 0.2, delta = 0.6")     \
+  X(PerformanceParams, perf_2, (PerformanceParams{1.0, 0.1, 0.2, 0.6, 0.6}), ranges::any, "rad", \
+    "performance function of e2, eq. (3): rho_0 = 1, rho_inf = 0.1, mu = 0.2, delta = 0.6")      \
+  X(double, kappa_1, 0.5, ranges::positive, "1/s", "kappa_1 of eq. (7)")                        \
+  X(double, kappa_2, 1.0, ranges::positive, "1/s", "kappa_2 of eq. (7)")                        \
+  X(double, l_1, 0.2, ranges::positive, "1/s", "L_1 of eq. (8)")                                \
+  X(double, l_2, 2.0, ranges::positive, "1/s", "L_2 of eq. (8)")                                \
+  X(double, iota, 4.0, ranges::above_one, "-", "iota of eq. (7): tau > 0 while d_o < iota R_o")  \
+  X(TauCombination, tau_combination, TauCombination::sum, ranges::any, "-",                     \
+    "several obstacles: the sum or the max of their eq. (7) inputs")                            \
+  X(BoundArray, tau_scale, (BoundArray{1.0, 1.0, 1.0, 1.0}), ranges::non_negative, "-",          \
+    "factor on tau for each bound, order (1r, 1l, 2r, 2l); the paper: all 1")                    \
+  X(double, tau_max, 1e6, ranges::positive, "-",                                                \
+    "cap on each obstacle's tau (finite inside R_o)")                                           \
+  X(double, alpha, 0.5, ranges::positive, "1/s", "class-K gain, alpha(h) = alpha h in (10)")     \
+  X(SurgeLaw, surge_law, SurgeLaw::exact, ranges::any, "-", "form of u* in eq. (8)")             \
+  X(Method, method, Method::proposed, ranges::any, "-",                                         \
+    "which controller of the paper's comparison")                                               \
+  X(double, u_max, kInf, ranges::positive_or_inf, "m/s", "|u| <= u_max (inf: no limit)")         \
+  X(double, w_max, kInf, ranges::positive_or_inf, "rad/s",                                      \
+    "|w| <= w_max (inf: no limit); a hard box in (11)")                                         \
+  X(double, e1_min, 1e-6, ranges::positive, "m", "e1 floor for phi_d, phi_d'")                  \
+  X(double, cos_e2_min, 1e-3, ranges::unit_open, "-", "floor on cos(e2) in u* = A / cos(e2)")    \
+  X(double, q_max, 1.0 - 1e-9, ranges::unit_open, "-", "saturation of |N/S| in (6)")            \
+  X(std::size_t, max_obstacles, 128, ranges::capacity, "-", "capacity preallocated for step()")
+// clang-format on
+
+//! Controller parameters: a plain struct generated from SAFETRACK_CONTROLLER_PARAMS (see the
+//! table for each field's meaning, unit and range). Validated by validate() / Controller.
 struct ControllerParams {
-  //! Performance function of e1 (eq. 3) [m]: rho_10 = 13, rho_1inf = 0.5, mu_1 = 0.2, delta 0.6.
-  PerformanceParams perf_1{13.0, 0.5, 0.2, 0.6, 0.6};
-  //! Performance function of e2 (eq. 3) [rad]: rho_20 = 1, rho_2inf = 0.1, mu_2 = 0.2, delta 0.6.
-  PerformanceParams perf_2{1.0, 0.1, 0.2, 0.6, 0.6};
-  double kappa_1 = 0.5;  //!< kappa_1 of eq. (7) [1/s], > 0
-  double kappa_2 = 1.0;  //!< kappa_2 of eq. (7) [1/s], > 0
-  double l_1 = 0.2;      //!< L_1 of eq. (8) [1/s], > 0
-  double l_2 = 2.0;      //!< L_2 of eq. (8) [1/s], > 0
-  double iota = 4.0;     //!< iota of eq. (7): tau > 0 while d_o < iota R_o; > 1
-  TauCombination tau_combination = TauCombination::sum;  //!< several obstacles: sum or max
-  //! Factor on tau for each bound, order (1r, 1l, 2r, 2l); the paper: all 1. >= 0.
-  std::array<double, 4> tau_scale{1.0, 1.0, 1.0, 1.0};
-  double tau_max = 1e6;  //!< cap on each obstacle's tau (finite inside R_o) [-], > 0
-  double alpha = 0.5;    //!< class-K gain, alpha(h) = alpha h in (10) [1/s], > 0
-  SurgeLaw surge_law = SurgeLaw::exact;  //!< form of u* in eq. (8)
-  Method method = Method::proposed;
-  double u_max = kInf;  //!< |u| <= u_max [m/s], > 0 (inf: no limit)
-  double w_max = kInf;  //!< |w| <= w_max [rad/s], > 0 (inf: no limit); a hard box in (11)
-  double e1_min = 1e-6;      //!< e1 floor for phi_d, phi_d' [m], > 0
-  double cos_e2_min = 1e-3;  //!< floor on cos(e2) in u* = A / cos(e2), in (0, 1)
-  double q_max = 1.0 - 1e-9; //!< saturation of |N/S| in (6), in (0, 1)
-  std::size_t max_obstacles = 128;  //!< capacity preallocated for step(), in [1, 1e6]
+#define SAFETRACK_PARAM_MEMBER_(type, name, def, range, unit, doc) type name = def;
+  SAFETRACK_CONTROLLER_PARAMS(SAFETRACK_PARAM_MEMBER_)
+#undef SAFETRACK_PARAM_MEMBER_
 };
+
+//! The table as constexpr Field rows (name, member pointer, range, unit, doc).
+#define SAFETRACK_PARAM_FIELD_(type, name, def, range, unit, doc) \
+  std::make_tuple(Field<ControllerParams, type>{#name, &ControllerParams::name, range, unit, doc}),
+inline constexpr auto kControllerParamFields =
+    std::tuple_cat(SAFETRACK_CONTROLLER_PARAMS(SAFETRACK_PARAM_FIELD_) std::tuple<>());
+#undef SAFETRACK_PARAM_FIELD_
+
+//! The fields of PerformanceParams (eq. 3). rho_0's range is (rho_inf, inf), checked in
+//! validate(); the band must also stay non-empty (delta_r + delta_l > 0).
+inline constexpr auto kPerformanceParamFields = std::make_tuple(
+    Field<PerformanceParams, double>{"rho_0", &PerformanceParams::rho_0, ranges::non_negative,
+                                     "m or rad", "rho(t0), > rho_inf"},
+    Field<PerformanceParams, double>{"rho_inf", &PerformanceParams::rho_inf,
+                                     ranges::non_negative, "m or rad", "lim rho(t)"},
+    Field<PerformanceParams, double>{"mu", &PerformanceParams::mu, ranges::positive, "1/s",
+                                     "decay rate mu"},
+    Field<PerformanceParams, double>{"delta_r", &PerformanceParams::delta_r, ranges::unit_closed,
+                                     "-", "delta_r (upper side)"},
+    Field<PerformanceParams, double>{"delta_l", &PerformanceParams::delta_l, ranges::unit_closed,
+                                     "-", "delta_l (lower side)"});
+
+//! Call f(field) for every row of a field table, in order.
+template <class Table, class F>
+constexpr void for_each_field(const Table& table, F&& f) {
+  std::apply([&](const auto&... field) { (f(field), ...); }, table);
+}
+
+//! Number of rows of a field table.
+template <class Table>
+constexpr std::size_t field_count(const Table&) {
+  return std::tuple_size_v<Table>;
+}
 
 namespace detail {
 inline std::string fmt(double v) {
@@ -65,55 +152,56 @@ inline void require(bool ok, const std::string& name, double value, const char* 
     throw std::invalid_argument(name + " = " + fmt(value) + " is out of range; allowed: " + range);
 }
 inline bool finite_pos(double v) { return std::isfinite(v) && v > 0.0; }
-inline void validate_perf(const PerformanceParams& p, const std::string& n, bool is_distance) {
-  require(std::isfinite(p.rho_inf) && p.rho_inf >= 0.0, n + ".rho_inf", p.rho_inf, "[0, inf)");
+}  // namespace detail
+
+inline std::string Interval::str() const {
+  return std::string(lo_closed ? "[" : "(") + detail::fmt(lo) + ", " + detail::fmt(hi) +
+         (hi_closed ? "]" : ")");
+}
+
+namespace detail {
+inline void validate_perf(const PerformanceParams& p, const std::string& n) {
+  const auto& [f_rho_0, f_rho_inf, f_mu, f_delta_r, f_delta_l] = kPerformanceParamFields;
+  require(f_rho_inf.range.contains(p.rho_inf), n + ".rho_inf", p.rho_inf,
+          f_rho_inf.range.str().c_str());
   require(std::isfinite(p.rho_0) && p.rho_0 > p.rho_inf, n + ".rho_0", p.rho_0,
           ("(rho_inf = " + fmt(p.rho_inf) + ", inf)").c_str());
-  require(finite_pos(p.mu), n + ".mu", p.mu, "(0, inf)");
-  require(p.delta_r >= 0.0 && p.delta_r <= 1.0, n + ".delta_r", p.delta_r, "[0, 1]");
-  require(p.delta_l >= 0.0 && p.delta_l <= 1.0, n + ".delta_l", p.delta_l, "[0, 1]");
+  for (const auto* f : {&f_mu, &f_delta_r, &f_delta_l})
+    require(f->range.contains(p.*(f->member)), n + "." + f->name, p.*(f->member),
+            f->range.str().c_str());
   // The band must stay non-empty: e_r + e_l = (delta_r + delta_l) rho > 0.
   require(p.delta_r + p.delta_l > 0.0, n + ".delta_r + delta_l", p.delta_r + p.delta_l,
           "(0, 2]");
-  // For e2 the band must keep |e2| < pi/2 reachable: nothing more to check; for e1 nothing more.
-  (void)is_distance;
+}
+
+//! validate() of one table row, by member type.
+inline void validate_field(const std::string& name, double v, const Interval& r) {
+  require(r.contains(v), name, v, r.str().c_str());
+}
+inline void validate_field(const std::string& name, std::size_t v, const Interval& r) {
+  require(r.contains(static_cast<double>(v)), name, static_cast<double>(v), r.str().c_str());
+}
+inline void validate_field(const std::string& name, const BoundArray& v, const Interval& r) {
+  for (std::size_t i = 0; i < v.size(); ++i)
+    require(r.contains(v[i]), name + "[" + kBoundNames[i] + "]", v[i], r.str().c_str());
+}
+inline void validate_field(const std::string& name, const PerformanceParams& v, const Interval&) {
+  validate_perf(v, name);
+}
+template <class E, class = std::enable_if_t<std::is_enum_v<E>>>
+void validate_field(const std::string& name, E v, const Interval&) {
+  if (!enum_valid(v))
+    throw std::invalid_argument(name + " = " + std::to_string(static_cast<int>(v)) +
+                                " is out of range; allowed: " + enum_allowed<E>());
 }
 }  // namespace detail
 
-//! Throws std::invalid_argument naming the parameter, its value and the allowed range.
+//! Throws std::invalid_argument naming the first invalid parameter (in table order), its value
+//! and the allowed range.
 inline void validate(const ControllerParams& p) {
-  using detail::require;
-  detail::validate_perf(p.perf_1, "perf_1", true);
-  detail::validate_perf(p.perf_2, "perf_2", false);
-  require(detail::finite_pos(p.kappa_1), "kappa_1", p.kappa_1, "(0, inf)");
-  require(detail::finite_pos(p.kappa_2), "kappa_2", p.kappa_2, "(0, inf)");
-  require(detail::finite_pos(p.l_1), "l_1", p.l_1, "(0, inf)");
-  require(detail::finite_pos(p.l_2), "l_2", p.l_2, "(0, inf)");
-  require(std::isfinite(p.iota) && p.iota > 1.0, "iota", p.iota, "(1, inf)");
-  const char* names[4] = {"tau_scale[1r]", "tau_scale[1l]", "tau_scale[2r]", "tau_scale[2l]"};
-  for (std::size_t i = 0; i < 4; ++i)
-    require(std::isfinite(p.tau_scale[i]) && p.tau_scale[i] >= 0.0, names[i], p.tau_scale[i],
-            "[0, inf)");
-  require(detail::finite_pos(p.tau_max), "tau_max", p.tau_max, "(0, inf)");
-  require(detail::finite_pos(p.alpha), "alpha", p.alpha, "(0, inf)");
-  require(p.u_max > 0.0, "u_max", p.u_max, "(0, inf]");
-  require(p.w_max > 0.0, "w_max", p.w_max, "(0, inf]");
-  require(detail::finite_pos(p.e1_min), "e1_min", p.e1_min, "(0, inf)");
-  require(p.cos_e2_min > 0.0 && p.cos_e2_min < 1.0, "cos_e2_min", p.cos_e2_min, "(0, 1)");
-  require(p.q_max > 0.0 && p.q_max < 1.0, "q_max", p.q_max, "(0, 1)");
-  require(p.max_obstacles >= 1 && p.max_obstacles <= 1000000, "max_obstacles",
-          static_cast<double>(p.max_obstacles), "[1, 1000000]");
-  if (p.surge_law != SurgeLaw::exact && p.surge_law != SurgeLaw::previous_u)
-    throw std::invalid_argument("surge_law = " + std::to_string(static_cast<int>(p.surge_law)) +
-                                " is out of range; allowed: exact, previous_u");
-  if (p.method != Method::proposed && p.method != Method::inflexible &&
-      p.method != Method::no_filter)
-    throw std::invalid_argument("method = " + std::to_string(static_cast<int>(p.method)) +
-                                " is out of range; allowed: proposed, inflexible, no_filter");
-  if (p.tau_combination != TauCombination::sum && p.tau_combination != TauCombination::max)
-    throw std::invalid_argument("tau_combination = " +
-                                std::to_string(static_cast<int>(p.tau_combination)) +
-                                " is out of range; allowed: sum, max");
+  for_each_field(kControllerParamFields, [&](const auto& f) {
+    detail::validate_field(f.name, p.*(f.member), f.range);
+  });
 }
 
 }  // namespace safetrack

@@ -11,13 +11,12 @@
 #include <vector>
 
 #include "safetrack/controller.hpp"
+#include "safetrack/enums.hpp"
 #include "safetrack/obstacle.hpp"
 #include "safetrack/trajectory.hpp"
 #include "safetrack/unicycle.hpp"
 
 namespace safetrack {
-
-enum class Integrator { rk4, exact };
 
 struct SimulationOptions {
   double t0 = 0.0;        //!< start time [s]
@@ -31,19 +30,62 @@ struct SimulationOptions {
                           status::e1_floor;
 };
 
+// clang-format off
+//! The step record, declared once: X(name, value, unit, doc), the value an expression of the
+//! pose p and the Diagnostics d of the step. It generates SimulationResult's columns and
+//! record(), the Python views (SimulationResult, Diagnostics.record(), the continuous-time
+//! result) and the CSV columns; one spelling per signal everywhere.
+#define SAFETRACK_STEP_COLUMNS(X)                                                              \
+  X(t, d.t, "s", "time of the step")                                                           \
+  X(x, p.x, "m", "x")                                                                          \
+  X(y, p.y, "m", "y")                                                                          \
+  X(phi, p.phi, "rad", "heading (not wrapped)")                                                \
+  X(e1, d.err[0].e, "m", "distance error e1, eq. (2)")                                         \
+  X(e2, d.err[1].e, "rad", "heading error e2, eq. (2)")                                        \
+  X(phi_d, d.phi_d, "rad", "desired heading")                                                  \
+  X(e1_upper, d.err[0].ebar_r, "m", "flexible upper bound ebar_1r, eq. (4)")                    \
+  X(e1_lower, -d.err[0].ebar_l, "m", "flexible lower bound -ebar_1l, eq. (4)")                  \
+  X(e2_upper, d.err[1].ebar_r, "rad", "flexible upper bound ebar_2r, eq. (4)")                  \
+  X(e2_lower, -d.err[1].ebar_l, "rad", "flexible lower bound -ebar_2l, eq. (4)")                \
+  X(e1_upper_inflexible, d.err[0].inflexible.e_r, "m", "inflexible upper bound e_1r, eq. (3)")  \
+  X(e1_lower_inflexible, -d.err[0].inflexible.e_l, "m",                                        \
+    "inflexible lower bound -e_1l, eq. (3)")                                                   \
+  X(e2_upper_inflexible, d.err[1].inflexible.e_r, "rad",                                       \
+    "inflexible upper bound e_2r, eq. (3)")                                                    \
+  X(e2_lower_inflexible, -d.err[1].inflexible.e_l, "rad",                                      \
+    "inflexible lower bound -e_2l, eq. (3)")                                                   \
+  X(eta_1r, d.err[0].eta_r, "m", "auxiliary state eta_1r, eq. (7)")                             \
+  X(eta_1l, d.err[0].eta_l, "m", "auxiliary state eta_1l, eq. (7)")                             \
+  X(eta_2r, d.err[1].eta_r, "rad", "auxiliary state eta_2r, eq. (7)")                           \
+  X(eta_2l, d.err[1].eta_l, "rad", "auxiliary state eta_2l, eq. (7)")                           \
+  X(zeta_1, d.err[0].transform.zeta, "-", "transformed error zeta_1, eq. (6)")                  \
+  X(zeta_2, d.err[1].transform.zeta, "-", "transformed error zeta_2, eq. (6)")                  \
+  X(tau, d.tau, "-", "combined obstacle input tau, eq. (7)")                                   \
+  X(u_star, d.u_star, "m/s", "u* of eq. (8)")                                                  \
+  X(w_star, d.w_star, "rad/s", "w* of eq. (8)")                                                \
+  X(w_opt, d.w_opt, "rad/s", "filtered w of QP (11)")                                          \
+  X(u, d.u, "m/s", "applied surge speed")                                                      \
+  X(w, d.w, "rad/s", "applied angular speed")
+
+//! Per-obstacle columns of the step record: X(name, value for obstacle k, unit, doc).
+#define SAFETRACK_OBSTACLE_COLUMNS(X)                                                          \
+  X(h, d.h[k], "m^2", "h_o of eq. (9)")                                                        \
+  X(distance, d.distance[k], "m", "d_o")                                                       \
+  X(cbf_a, d.a[k], "m^2", "A_o of (11)")                                                       \
+  X(cbf_b, d.b[k], "m^2/s", "b_o of (11)")
+// clang-format on
+
 //! Recorded signals; row k is the state at t[k] and the command held on [t[k], t[k] + dt).
-//! Per-obstacle signals are row-major n_rows x n_obstacles.
+//! Per-obstacle signals are row-major n_rows x n_obstacles. The columns are
+//! SAFETRACK_STEP_COLUMNS and SAFETRACK_OBSTACLE_COLUMNS, plus status and active.
 struct SimulationResult {
   std::size_t n_obstacles = 0;
-  std::vector<double> t, x, y, phi, e1, e2, phi_d;
-  std::vector<double> e1_upper, e1_lower, e2_upper, e2_lower;  //!< flexible: ebar_r, -ebar_l
-  std::vector<double> e1_upper_inflexible, e1_lower_inflexible;  //!< e_r, -e_l (eq. 3)
-  std::vector<double> e2_upper_inflexible, e2_lower_inflexible;
-  std::vector<double> eta_1r, eta_1l, eta_2r, eta_2l, zeta_1, zeta_2, tau;
-  std::vector<double> u_star, w_star, w_opt, u, w;
-  std::vector<std::uint32_t> status;
-  std::vector<double> h, distance, cbf_a, cbf_b;  //!< per obstacle
-  std::vector<std::uint8_t> active;               //!< per obstacle
+#define SAFETRACK_COLUMN_MEMBER_(name, value, unit, doc) std::vector<double> name;
+  SAFETRACK_STEP_COLUMNS(SAFETRACK_COLUMN_MEMBER_)
+  SAFETRACK_OBSTACLE_COLUMNS(SAFETRACK_COLUMN_MEMBER_)
+#undef SAFETRACK_COLUMN_MEMBER_
+  std::vector<std::uint32_t> status;  //!< status bits of each step
+  std::vector<std::uint8_t> active;   //!< per obstacle: CBF row binding at the applied w
   bool completed = false;             //!< reached t_final without a stop_on status
   std::uint32_t failure_status = 0;   //!< status of the stopping step (0 when completed)
   double failure_time = 0.0;          //!< [s], t of the stopping step
@@ -56,56 +98,52 @@ struct SimulationResult {
   void reserve(std::size_t n, std::size_t m) {
     for (auto* v : scalar_columns()) v->reserve(n);
     status.reserve(n);
-    for (auto* v : {&h, &distance, &cbf_a, &cbf_b}) v->reserve(n * m);
+    for (auto* v : obstacle_columns()) v->reserve(n * m);
     active.reserve(n * m);
   }
 
   std::vector<std::vector<double>*> scalar_columns() {
-    return {&t, &x, &y, &phi, &e1, &e2, &phi_d, &e1_upper, &e1_lower, &e2_upper, &e2_lower,
-            &e1_upper_inflexible, &e1_lower_inflexible, &e2_upper_inflexible,
-            &e2_lower_inflexible, &eta_1r, &eta_1l, &eta_2r, &eta_2l, &zeta_1, &zeta_2, &tau,
-            &u_star, &w_star, &w_opt, &u, &w};
+#define SAFETRACK_COLUMN_PTR_(name, value, unit, doc) &name,
+    return {SAFETRACK_STEP_COLUMNS(SAFETRACK_COLUMN_PTR_)};
+  }
+  std::vector<std::vector<double>*> obstacle_columns() {
+    return {SAFETRACK_OBSTACLE_COLUMNS(SAFETRACK_COLUMN_PTR_)};
+#undef SAFETRACK_COLUMN_PTR_
   }
 
+  //! Append the row of one step: p the robot's pose, d the controller's diagnostics.
   void record(const Pose& p, const Diagnostics& d) {
-    t.push_back(d.t);
-    x.push_back(p.x);
-    y.push_back(p.y);
-    phi.push_back(p.phi);
-    e1.push_back(d.err[0].e);
-    e2.push_back(d.err[1].e);
-    phi_d.push_back(d.phi_d);
-    e1_upper.push_back(d.err[0].ebar_r);
-    e1_lower.push_back(-d.err[0].ebar_l);
-    e2_upper.push_back(d.err[1].ebar_r);
-    e2_lower.push_back(-d.err[1].ebar_l);
-    e1_upper_inflexible.push_back(d.err[0].inflexible.e_r);
-    e1_lower_inflexible.push_back(-d.err[0].inflexible.e_l);
-    e2_upper_inflexible.push_back(d.err[1].inflexible.e_r);
-    e2_lower_inflexible.push_back(-d.err[1].inflexible.e_l);
-    eta_1r.push_back(d.err[0].eta_r);
-    eta_1l.push_back(d.err[0].eta_l);
-    eta_2r.push_back(d.err[1].eta_r);
-    eta_2l.push_back(d.err[1].eta_l);
-    zeta_1.push_back(d.err[0].transform.zeta);
-    zeta_2.push_back(d.err[1].transform.zeta);
-    tau.push_back(d.tau);
-    u_star.push_back(d.u_star);
-    w_star.push_back(d.w_star);
-    w_opt.push_back(d.w_opt);
-    u.push_back(d.u);
-    w.push_back(d.w);
+#define SAFETRACK_COLUMN_PUSH_(name, value, unit, doc) name.push_back(value);
+    SAFETRACK_STEP_COLUMNS(SAFETRACK_COLUMN_PUSH_)
     status.push_back(d.status);
     for (std::size_t k = 0; k < n_obstacles; ++k) {
-      const bool have = k < d.n_obstacles;  // zero-command steps fill no rows
-      h.push_back(have ? d.h[k] : std::nan(""));
-      distance.push_back(have ? d.distance[k] : std::nan(""));
-      cbf_a.push_back(have ? d.a[k] : std::nan(""));
-      cbf_b.push_back(have ? d.b[k] : std::nan(""));
-      active.push_back(have ? d.active[k] : 0);
+      if (k < d.n_obstacles) {
+        SAFETRACK_OBSTACLE_COLUMNS(SAFETRACK_COLUMN_PUSH_)
+        active.push_back(d.active[k]);
+      } else {  // zero-command steps fill no rows
+#define SAFETRACK_COLUMN_NAN_(name, value, unit, doc) name.push_back(std::nan(""));
+        SAFETRACK_OBSTACLE_COLUMNS(SAFETRACK_COLUMN_NAN_)
+#undef SAFETRACK_COLUMN_NAN_
+        active.push_back(0);
+      }
     }
+#undef SAFETRACK_COLUMN_PUSH_
   }
 };
+
+//! One step-record column of SimulationResult: name, member, unit, doc.
+struct ColumnInfo {
+  const char* name;
+  std::vector<double> SimulationResult::*member;
+  const char* unit;
+  const char* doc;
+};
+#define SAFETRACK_COLUMN_INFO_(name, value, unit, doc) ColumnInfo{#name, &SimulationResult::name, unit, doc},
+//! SAFETRACK_STEP_COLUMNS as a table (in order).
+inline constexpr ColumnInfo kStepColumns[] = {SAFETRACK_STEP_COLUMNS(SAFETRACK_COLUMN_INFO_)};
+//! SAFETRACK_OBSTACLE_COLUMNS as a table (in order).
+inline constexpr ColumnInfo kObstacleColumns[] = {SAFETRACK_OBSTACLE_COLUMNS(SAFETRACK_COLUMN_INFO_)};
+#undef SAFETRACK_COLUMN_INFO_
 
 inline void validate(const SimulationOptions& o) {
   detail::require(std::isfinite(o.t0), "t0", o.t0, "(-inf, inf)");

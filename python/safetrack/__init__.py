@@ -75,26 +75,15 @@ def __getattr__(name: str) -> object:
     raise AttributeError(f"module 'safetrack' has no attribute {name!r}")
 
 
-class Status(enum.IntFlag):
-    """Status bits of Command.status / SimulationResult.status (safetrack.status) as an IntFlag.
-
-    zero_command and guarantee_lost are the multi-bit groups of status.hpp.
-    """
-
-    ok = status.ok
-    invalid_input = status.invalid_input
-    not_reset = status.not_reset
-    too_many_obstacles = status.too_many_obstacles
-    e1_floor = status.e1_floor
-    e2_singular = status.e2_singular
-    bound_violation = status.bound_violation
-    filter_infeasible = status.filter_infeasible
-    u_saturated = status.u_saturated
-    w_saturated = status.w_saturated
-    filter_active = status.filter_active
-    numerical_failure = status.numerical_failure
-    zero_command = status.zero_command
-    guarantee_lost = status.guarantee_lost
+#: Status bits of Command.status / SimulationResult.status (safetrack.status) as an IntFlag,
+#: generated from the C++ list (status.hpp); zero_command and guarantee_lost are its multi-bit
+#: groups.
+Status = enum.IntFlag(  # type: ignore[misc]
+    "Status",
+    {"ok": status.ok, **status.bits,
+     **{k: v for k, v in status.groups.items() if k != "all_bits"}},
+    module=__name__,
+)
 
 
 __all__ = [

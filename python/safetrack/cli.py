@@ -19,6 +19,7 @@ import numpy as np
 
 from . import _core, cli_lcm
 from .metrics import json_float, run_metrics
+from .metrics import write_timeseries_csv as write_csv_rows
 from .scenarios import METHOD_NAMES, SCENARIOS, Scenario, closest_approaches, get_scenario
 
 
@@ -162,29 +163,13 @@ def params_to_json(params: Any) -> dict[str, Any]:
     return {k: to_json_value(getattr(params, k)) for k in _public_fields(params)}
 
 
-#: Scalar columns of the CSV, in order; h_<k> per obstacle follow.
-CSV_COLUMNS: tuple[str, ...] = (
-    "t", "x", "y", "phi", "u", "w", "e1", "e2",
-    "e1_upper", "e1_lower", "e2_upper", "e2_lower",
-    "e1_upper_inflexible", "e1_lower_inflexible", "e2_upper_inflexible", "e2_lower_inflexible",
-    "eta_1r", "eta_1l", "eta_2r", "eta_2l",
-)  # fmt: skip
-
-
 def write_timeseries_csv(result: Any, path: Path, every: int) -> int:
     """Every ``every``-th recorded row (and the last one) as CSV; returns the row count."""
     n = len(result.t)
     rows = np.arange(0, n, every)
     if n and rows[-1] != n - 1:
         rows = np.append(rows, n - 1)
-    cols = [np.asarray(getattr(result, c), dtype=float)[rows] for c in CSV_COLUMNS]
-    n_obs = int(result.n_obstacles)
-    h = np.asarray(result.h, dtype=float).reshape(n, n_obs) if n_obs else np.empty((n, 0))
-    cols += [h[rows, k] for k in range(n_obs)]
-    header = ",".join(list(CSV_COLUMNS) + [f"h_{k + 1}" for k in range(n_obs)])
-    table = np.column_stack(cols) if cols else np.empty((0, 0))
-    np.savetxt(path, table, delimiter=",", header=header, comments="", fmt="%.10g")
-    return int(rows.size)
+    return write_csv_rows(result, path, rows)
 
 
 # --------------------------------------------------------------------------------- output ---

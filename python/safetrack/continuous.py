@@ -91,13 +91,15 @@ _NEAR_LIMIT = 1e-6
 
 _ZERO_COMMAND = int(_core.status.zero_command)
 
-_SCALAR_COLUMNS: tuple[str, ...] = (
-    "t", "x", "y", "phi", "e1", "e2", "phi_d", "e1_upper", "e1_lower", "e2_upper", "e2_lower",
-    "e1_upper_inflexible", "e1_lower_inflexible", "e2_upper_inflexible", "e2_lower_inflexible",
-    "eta_1r", "eta_1l", "eta_2r", "eta_2l", "zeta_1", "zeta_2", "tau", "u_star", "w_star",
-    "w_opt", "u", "w",
+# The step record of the C++ simulator (SimulationResult.columns()): float columns.
+_SCALAR_COLUMNS: tuple[str, ...] = tuple(
+    c["name"] for c in _core.SimulationResult.columns()
+    if not c["per_obstacle"] and c["dtype"] == "float64"
 )  # fmt: skip
-_OBSTACLE_COLUMNS: tuple[str, ...] = ("h", "distance", "cbf_a", "cbf_b")
+_OBSTACLE_COLUMNS: tuple[str, ...] = tuple(
+    c["name"] for c in _core.SimulationResult.columns()
+    if c["per_obstacle"] and c["dtype"] == "float64"
+)  # fmt: skip
 
 
 @dataclass
@@ -334,28 +336,12 @@ def _record(
         _, cmd = loop._evaluate(t, y)
         d = loop.ctrl.diagnostics
         status[k] = int(cmd.status)
-        e, er, el = d.e, d.ebar_r, d.ebar_l
-        ir, il, zeta, eta = d.e_r, d.e_l, d.zeta, d.eta
-        cols["e1"][k], cols["e2"][k] = e
-        cols["phi_d"][k] = d.phi_d
-        cols["e1_upper"][k], cols["e2_upper"][k] = er
-        cols["e1_lower"][k], cols["e2_lower"][k] = -el
-        cols["e1_upper_inflexible"][k], cols["e2_upper_inflexible"][k] = ir
-        cols["e1_lower_inflexible"][k], cols["e2_lower_inflexible"][k] = -il
-        cols["eta_1r"][k], cols["eta_1l"][k], cols["eta_2r"][k], cols["eta_2l"][k] = eta
-        cols["zeta_1"][k], cols["zeta_2"][k] = zeta
-        cols["tau"][k] = d.tau
-        cols["u_star"][k] = d.u_star
-        cols["w_star"][k] = d.w_star
-        cols["w_opt"][k] = d.w_opt
-        cols["u"][k] = d.u
-        cols["w"][k] = d.w
+        for name, value in d.record().items():
+            cols[name][k] = value
         if m:
             if d.n_obstacles == m:
-                obs["h"][k] = d.h
-                obs["distance"][k] = d.distance
-                obs["cbf_a"][k] = d.a
-                obs["cbf_b"][k] = d.b
+                for name in _OBSTACLE_COLUMNS:
+                    obs[name][k] = getattr(d, name)
                 active[k] = d.active
             else:  # zero command: no rows (as SimulationResult)
                 for v in obs.values():

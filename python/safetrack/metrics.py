@@ -169,3 +169,34 @@ def run_metrics(result: Any, scenario: Scenario) -> dict[str, Any]:
         "steps": int(result.steps),
         "t_end": json_float(t[-1]) if t.size else json_float(scenario.t0),
     }
+
+
+# ------------------------------------------------------------------------------ CSV ---
+
+#: Scalar columns of every time-series CSV, in order: the step record of the C++ simulator
+#: (SimulationResult.columns(), the same names as the SimulationResult attributes) and status;
+#: h_<k> and d_<k> (distance) per obstacle k = 1..n follow.
+CSV_COLUMNS: tuple[str, ...] = tuple(
+    c["name"] for c in _core.SimulationResult.columns() if not c["per_obstacle"]
+)
+
+
+def write_timeseries_csv(result: Any, path: Any, rows: np.ndarray) -> int:
+    """The recorded ``rows`` of a SimulationResult (or ContinuousResult) as CSV (columns
+    :data:`CSV_COLUMNS`, then h_<k>, d_<k>); returns the number of rows written."""
+    rows = np.asarray(rows, dtype=int)
+    n = len(result.t)
+    n_obs = int(result.n_obstacles)
+    cols = []
+    for c in CSV_COLUMNS:
+        a = getattr(result, c, None)
+        cols.append(np.full(rows.size, np.nan) if a is None else np.asarray(a, dtype=float)[rows])
+    h = np.asarray(result.h, dtype=float).reshape(n, n_obs)
+    d = np.asarray(result.distance, dtype=float).reshape(n, n_obs)
+    cols += [h[rows, k] for k in range(n_obs)] + [d[rows, k] for k in range(n_obs)]
+    header = list(CSV_COLUMNS) + [f"h_{k + 1}" for k in range(n_obs)] + [
+        f"d_{k + 1}" for k in range(n_obs)
+    ]
+    table = np.column_stack(cols) if cols else np.empty((0, 0))
+    np.savetxt(path, table, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
+    return int(rows.size)

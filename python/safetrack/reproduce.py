@@ -27,7 +27,8 @@ from typing import Any, Callable, TextIO
 import numpy as np
 
 from . import _core
-from .metrics import json_float, run_metrics
+from .metrics import CSV_COLUMNS as CSV_COLUMNS  # re-exported: the CSV columns
+from .metrics import json_float, run_metrics, write_timeseries_csv
 from .scenarios import Scenario, closest_approaches, load_scenario
 
 #: The compared methods, by their names in metrics.json.
@@ -443,15 +444,6 @@ def objectives(m: dict[str, Any]) -> dict[str, bool]:
 
 # ------------------------------------------------------------------------------ CSV ---
 
-#: Scalar columns of the time-series CSV; h_<k> and d_<k> per obstacle follow.
-CSV_COLUMNS: tuple[str, ...] = (
-    "t", "x", "y", "phi", "u", "w", "e1", "e2",
-    "e1_lower", "e1_upper", "e2_lower", "e2_upper",
-    "e1_lower_inflexible", "e1_upper_inflexible", "e2_lower_inflexible", "e2_upper_inflexible",
-    "eta_1r", "eta_1l", "eta_2r", "eta_2l", "status",
-)  # fmt: skip
-
-
 def grid_rows(t: np.ndarray, every_s: float) -> np.ndarray:
     """Indices of the first rows at or after each multiple of every_s from t[0], plus the last."""
     t = np.asarray(t, dtype=float)
@@ -468,22 +460,7 @@ def grid_rows(t: np.ndarray, every_s: float) -> np.ndarray:
 
 def write_csv(result: Any, path: Path, every_s: float = CSV_EVERY_S) -> int:
     """The run's time series every ``every_s`` seconds (and its last row); returns the rows."""
-    t = np.asarray(result.t, dtype=float)
-    rows = grid_rows(t, every_s)
-    n_obs = int(result.n_obstacles)
-    cols = []
-    for c in CSV_COLUMNS:
-        a = getattr(result, c, None)
-        cols.append(np.full(rows.size, np.nan) if a is None else np.asarray(a, dtype=float)[rows])
-    h = np.asarray(result.h, dtype=float).reshape(t.size, n_obs)
-    d = np.asarray(result.distance, dtype=float).reshape(t.size, n_obs)
-    cols += [h[rows, k] for k in range(n_obs)] + [d[rows, k] for k in range(n_obs)]
-    header = list(CSV_COLUMNS) + [f"h_{k + 1}" for k in range(n_obs)] + [
-        f"d_{k + 1}" for k in range(n_obs)
-    ]
-    np.savetxt(path, np.column_stack(cols), delimiter=",", header=",".join(header), comments="",
-               fmt="%.10g")
-    return int(rows.size)
+    return write_timeseries_csv(result, path, grid_rows(np.asarray(result.t, dtype=float), every_s))
 
 
 # ---------------------------------------------------------------- parameter changes ---

@@ -27,6 +27,7 @@ from typing import Any, Callable, NoReturn, Union
 
 import numpy as np
 
+from . import _core
 from ._core import (
     Circle,
     Controller,
@@ -40,8 +41,6 @@ from ._core import (
     PerformanceParams,
     SampledTrajectory,
     Sinusoid,
-    SurgeLaw,
-    TauCombination,
 )
 
 if sys.version_info >= (3, 11):
@@ -55,8 +54,8 @@ Reference = Union[Sinusoid, Line, Circle, Lemniscate, SampledTrajectory]
 #: Wheel kinematics a scenario's robot may declare.
 Wheels = Union[MecanumWheels, DifferentialWheels]
 
-#: The controller variants of the paper's comparison, by name.
-METHOD_NAMES: tuple[str, ...] = ("proposed", "inflexible", "no_filter")
+#: The controller variants of the paper's comparison, by name (bound from C++, enums.hpp).
+METHOD_NAMES: tuple[str, ...] = tuple(Method.__members__)
 
 #: The preset that is the file's [controller] table itself.
 BASE_PRESET = "paper"
@@ -348,35 +347,48 @@ class _Reader:
         return text
 
 
-# Schema of [controller] / [presets.<name>]: field -> kind.
-_PERF_FIELDS: tuple[str, ...] = ("rho_0", "rho_inf", "mu", "delta_r", "delta_l")
+# Schema of [controller] / [presets.<name>]: generated from the C++ field table (params.hpp).
+_PERF_FIELDS: tuple[str, ...] = tuple(f["name"] for f in PerformanceParams.fields())
 _ENUMS: dict[str, Any] = {
-    "tau_combination": TauCombination,
-    "surge_law": SurgeLaw,
-    "method": Method,
+    f["name"]: getattr(_core, f["type"]) for f in ControllerParams.fields() if f["kind"] == "enum"
 }
-#: Every ControllerParams field and how the file spells it.
-CONTROLLER_FIELDS: dict[str, str] = {
-    "perf_1": "perf",
-    "perf_2": "perf",
-    "kappa_1": "number",
-    "kappa_2": "number",
-    "l_1": "number",
-    "l_2": "number",
-    "iota": "number",
-    "tau_combination": "enum",
-    "tau_scale": "array4",
-    "tau_max": "number",
-    "alpha": "number",
-    "surge_law": "enum",
-    "method": "enum",
-    "u_max": "number_or_inf",
-    "w_max": "number_or_inf",
-    "e1_min": "number",
-    "cos_e2_min": "number",
-    "q_max": "number",
-    "max_obstacles": "int",
-}
+#: Every ControllerParams field and how the file spells it (number, number_or_inf, int, enum,
+#: array4, perf), in declaration order.
+CONTROLLER_FIELDS: dict[str, str] = {f["name"]: f["kind"] for f in ControllerParams.fields()}
+
+
+def _toml_float(v: float) -> str:
+    if math.isinf(v) and v > 0:
+        return '"inf"'
+    text = repr(float(v))
+    return text if any(c in text for c in ".en") else text + ".0"
+
+
+def controller_toml_values(params: ControllerParams) -> dict[str, str]:
+    """Every ControllerParams field as its TOML value text, in declaration order (the same
+    spelling as the bridge's ``--print-config``; ``u_max = "inf"`` for no limit)."""
+    out: dict[str, str] = {}
+    for key, kind in CONTROLLER_FIELDS.items():
+        value = getattr(params, key)
+        if kind == "perf":
+            inner = ", ".join(f"{f} = {_toml_float(getattr(value, f))}" for f in _PERF_FIELDS)
+            out[key] = f"{{ {inner} }}"
+        elif kind == "enum":
+            out[key] = f'"{value.name}"'
+        elif kind == "array4":
+            out[key] = "[" + ", ".join(_toml_float(float(x)) for x in value) + "]"
+        elif kind == "int":
+            out[key] = str(int(value))
+        else:
+            out[key] = _toml_float(float(value))
+    return out
+
+
+def controller_toml(params: ControllerParams, table: str = "controller") -> str:
+    """``params`` as a TOML table ``[table]`` (e.g. ``"presets.robust"``) with every field,
+    readable again by :func:`load_scenario`."""
+    body = "".join(f"{k} = {v}\n" for k, v in controller_toml_values(params).items())
+    return f"[{table}]\n{body}"
 
 
 def _apply_controller(

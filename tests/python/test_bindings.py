@@ -743,7 +743,7 @@ def test_set_eta_and_diagnostics_shapes() -> None:
         assert getattr(d, name).shape == (2,), name
     for name in ("eta", "eta_dot", "tau_bounds", "gains"):
         assert getattr(d, name).shape == (4,), name
-    for name in ("h", "a", "b", "distance", "tau_o", "violation", "active", "infeasible"):
+    for name in ("h", "cbf_a", "cbf_b", "distance", "tau_o", "violation", "active", "infeasible"):
         assert getattr(d, name).shape == (3,), name
     assert d.saturated.dtype == bool and d.active.dtype == bool
     np.testing.assert_allclose(d.ebar_r, d.e_r + d.eta[[0, 2]])
@@ -751,8 +751,8 @@ def test_set_eta_and_diagnostics_shapes() -> None:
     assert d.n_obstacles == 3 and isinstance(d.status, int)
     for k, o in enumerate(obs):
         row = st.cbf_row(pose, d.u, o, 0.5)
-        assert d.h[k] == pytest.approx(row.h) and d.a[k] == pytest.approx(row.a)
-        assert d.b[k] == pytest.approx(row.b)
+        assert d.h[k] == pytest.approx(row.h) and d.cbf_a[k] == pytest.approx(row.a)
+        assert d.cbf_b[k] == pytest.approx(row.b)
     te = st.tracking_errors(pose, p_d)
     np.testing.assert_allclose(d.e, [te.e1, te.e2])
     assert d.phi_d == pytest.approx(te.phi_d)

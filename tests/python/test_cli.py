@@ -15,7 +15,7 @@ import pytest
 import safetrack
 from safetrack import status
 from safetrack.cli import main
-from safetrack.metrics import METRIC_KEYS, band_margin, run_metrics
+from safetrack.metrics import CSV_COLUMNS, METRIC_KEYS, band_margin, run_metrics
 from safetrack.scenarios import Scenario, closest_approach, closest_approaches, paper_scenario
 
 PLOTS = ("trajectory.png", "errors.png", "eta.png", "distances.png", "cbf.png")
@@ -243,7 +243,8 @@ def test_simulate_csv(paper_run: tuple[int, Path, str]) -> None:
     _, out, _ = paper_run
     path = out / "timeseries-proposed.csv"
     header = path.read_text().splitlines()[0].split(",")
-    assert header[:8] == ["t", "x", "y", "phi", "u", "w", "e1", "e2"]
+    assert header[: len(CSV_COLUMNS)] == list(CSV_COLUMNS)
+    assert CSV_COLUMNS[:4] == ("t", "x", "y", "phi")
     for col in ("e1_upper", "e1_lower", "e2_upper", "e2_lower", "eta_1r", "eta_1l", "eta_2r",
                 "eta_2l", "h_1", "h_2", "h_3"):
         assert col in header

@@ -2,8 +2,10 @@
 // the key.
 #include <doctest/doctest.h>
 
+#include <cmath>
 #include <fstream>
 #include <sstream>
+#include <type_traits>
 
 #include "helpers.hpp"
 
@@ -242,4 +244,65 @@ TEST_CASE("config: errors name the file and the key") {
   } catch (const sb::ConfigError& e) {
     CHECK(std::string(e.what()) == "/nonexistent/x.toml: cannot read the file");
   }
+}
+
+namespace {
+// A valid value of a [controller] field different from the default (params.hpp's table).
+template <class M>
+void other_value(M& v) {
+  if constexpr (std::is_same_v<M, double>) {
+    v = std::isinf(v) ? 7.0 : 0.5 * v;
+  } else if constexpr (std::is_same_v<M, std::size_t>) {
+    v = v / 2;
+  } else if constexpr (std::is_same_v<M, safetrack::BoundArray>) {
+    for (double& x : v) x += 0.5;
+  } else if constexpr (std::is_same_v<M, safetrack::PerformanceParams>) {
+    v.mu *= 0.5;
+    v.delta_r = 0.5 * v.delta_r + 0.25;
+  } else {
+    v = safetrack::EnumInfo<M>::values[safetrack::EnumInfo<M>::size - 1].value;
+  }
+}
+template <class M>
+bool same(const M& a, const M& b) {
+  if constexpr (std::is_same_v<M, safetrack::PerformanceParams>) {
+    return a.rho_0 == b.rho_0 && a.rho_inf == b.rho_inf && a.mu == b.mu && a.delta_r == b.delta_r &&
+           a.delta_l == b.delta_l;
+  } else {
+    return a == b;
+  }
+}
+}  // namespace
+
+TEST_CASE("config: every [controller] field of the table round-trips and is checked by name") {
+  const sb::BridgeConfig base = sb::parse_config(read(kData + "paper.toml"), "paper.toml");
+  std::size_t n = 0;
+  safetrack::for_each_field(safetrack::kControllerParamFields, [&](const auto& f) {
+    CAPTURE(f.name);
+    // Written by to_toml from the table, read back by parse_config through the table.
+    sb::BridgeConfig c = base;
+    other_value(c.params.*(f.member));
+    CHECK(!same(c.params.*(f.member), base.params.*(f.member)));
+    const sb::BridgeConfig back = sb::parse_config(sb::to_toml(c), "back.toml");
+    CHECK(same(back.params.*(f.member), c.params.*(f.member)));
+    // A value of the wrong type names the key path.
+    const std::string text = read(kData + "paper.toml");
+    const std::size_t at = text.find("\n[controller]\n");
+    REQUIRE(at != std::string::npos);
+    std::string bad = text;
+    const std::string key = "\n" + std::string(f.name) + " = ";
+    const std::size_t k = bad.find(key, at);
+    REQUIRE(k != std::string::npos);
+    bad.replace(k, bad.find('\n', k + 1) - k, key + "true");
+    const std::string msg = error_of(bad);
+    CAPTURE(msg);
+    CHECK(msg.find("controller." + std::string(f.name) + ": expected") != std::string::npos);
+    ++n;
+  });
+  CHECK(n == safetrack::field_count(safetrack::kControllerParamFields));
+  // A preset naming an unknown field gets the table's names as the allowed keys.
+  const std::string msg =
+      error_of(bt::scenario_toml("preset = \"x\"", "[presets.x]\nkapa_1 = 1.0\n"));
+  CAPTURE(msg);
+  CHECK(msg.find("presets.x.kapa_1: unknown key (did you mean \"kappa_1\"?)") != std::string::npos);
 }

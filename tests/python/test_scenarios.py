@@ -59,7 +59,7 @@ def test_paper_preset_is_section_a() -> None:
     assert sc.params == p
     # The file's values equal the library defaults (the paper's section A values) ...
     assert p == st.ControllerParams()
-    # ... and each one is the value the paper (and ERRATA.md) gives.
+    # ... and each one is the value the paper (docs/derivations.md#paper-scenario) gives.
     assert (p.perf_1.rho_0, p.perf_1.rho_inf, p.perf_1.mu) == (13.0, 0.5, 0.2)
     assert (p.perf_2.rho_0, p.perf_2.rho_inf, p.perf_2.mu) == (1.0, 0.1, 0.2)  # mu_2 fixed
     for perf in (p.perf_1, p.perf_2):
@@ -379,3 +379,31 @@ def test_other_reference_types(tmp_path: Path) -> None:
                            "positions = [[0.4, -0.2], [0.4, 1.4]]\n")
     with pytest.raises(ScenarioError, match=r": reference: .*"):
         load_scenario(_write(tmp_path, bad, "sampled_bad.toml"))
+
+
+def test_scenario_simulate_runs_a_preset_with_overrides() -> None:
+    import safetrack as st
+
+    scenario = st.load_scenario("experiment")
+    base = scenario.simulate(t_final=5.0)
+    assert base.completed and base.t[-1] == pytest.approx(5.0 - scenario.dt)
+    # Same as calling simulate by hand with the default preset.
+    by_hand = st.simulate(scenario.preset(st.scenarios.DEFAULT_PRESET), scenario.reference,
+                          scenario.obstacles, scenario.initial_pose, t0=scenario.t0,
+                          t_final=5.0, dt=scenario.dt)
+    np.testing.assert_array_equal(base.x, by_hand.x)
+    slow = scenario.simulate(t_final=5.0, u_max=0.05)
+    assert np.max(np.abs(slow.u)) <= 0.05 + 1e-12
+    assert np.max(np.abs(base.u)) > 0.05
+
+
+def test_scenario_simulate_rejects_unknown_and_bad_overrides() -> None:
+    import safetrack as st
+
+    scenario = st.load_scenario("experiment")
+    with pytest.raises(ValueError, match="'iot'.*did you mean 'iota'"):
+        scenario.simulate(iot=3.0)
+    with pytest.raises(ValueError, match="iota = 0.5 is out of range"):
+        scenario.simulate(iota=0.5, t_final=1.0)
+    with pytest.raises(ValueError, match="preset 'nope' is unknown"):
+        scenario.simulate(preset="nope")

@@ -199,7 +199,8 @@ void def_table_type(py::class_<T>& cls, const char* type_name, const Table& tabl
         }
         return copy.cast<T>();
       },
-      keep("A copy with the given fields changed, e.g. p.replace(" + names.front() + "=...)."));
+      "A copy with the given fields changed, e.g. p.replace(alpha=1.0, method='inflexible') "
+      "(TypeError for an unknown field).");
   cls.def_static(
       "fields",
       [table]() {

@@ -114,11 +114,11 @@ inline constexpr auto kControllerParamFields =
     std::tuple_cat(SAFETRACK_CONTROLLER_PARAMS(SAFETRACK_PARAM_FIELD_) std::tuple<>());
 #undef SAFETRACK_PARAM_FIELD_
 
-//! The fields of PerformanceParams (eq. 3). rho_0's range is (rho_inf, inf), checked in
-//! validate(); the band must also stay non-empty (delta_r + delta_l > 0).
+//! The fields of PerformanceParams (eq. 3). rho_0 must also exceed rho_inf (checked in
+//! validate(): "(rho_inf = ..., inf)"); the band must stay non-empty (delta_r + delta_l > 0).
 inline constexpr auto kPerformanceParamFields = std::make_tuple(
-    Field<PerformanceParams, double>{"rho_0", &PerformanceParams::rho_0, ranges::non_negative,
-                                     "m or rad", "rho(t0), > rho_inf"},
+    Field<PerformanceParams, double>{"rho_0", &PerformanceParams::rho_0, ranges::positive,
+                                     "m or rad", "rho(t0), also > rho_inf"},
     Field<PerformanceParams, double>{"rho_inf", &PerformanceParams::rho_inf,
                                      ranges::non_negative, "m or rad", "lim rho(t)"},
     Field<PerformanceParams, double>{"mu", &PerformanceParams::mu, ranges::positive, "1/s",

@@ -69,16 +69,18 @@ __all__: list[str] = [
 
 class status:
     """
-    Status bits returned with every Command (status.hpp); several may be set at once. safetrack.Status is the same set as an enum.IntFlag.
+    Status bits returned with every Command (status.hpp); several may be set at once. safetrack.Status is the same set as an enum.IntFlag. bits: name -> value of every single bit; groups: the multi-bit groups (zero_command, guarantee_lost, all_bits); docs: name -> meaning.
     """
 
     all_bits: typing.ClassVar[int]  # = 2047
     bits: typing.ClassVar[dict[str, int]]
     bound_violation: typing.ClassVar[int]  # = 32
+    docs: typing.ClassVar[dict[str, str]]
     e1_floor: typing.ClassVar[int]  # = 8
     e2_singular: typing.ClassVar[int]  # = 16
     filter_active: typing.ClassVar[int]  # = 512
     filter_infeasible: typing.ClassVar[int]  # = 64
+    groups: typing.ClassVar[dict[str, int]]
     guarantee_lost: typing.ClassVar[int]  # = 1151
     invalid_input: typing.ClassVar[int]  # = 1
     not_reset: typing.ClassVar[int]  # = 2
@@ -151,7 +153,7 @@ class SurgeLaw:
 
       exact : u* = A / cos(e2), exact while |e2| < pi/2
 
-      previous_u : u* = A + 2 u_prev sin^2(e2 / 2), the printed form with the last u
+      previous_u : u* = A + 2 u_prev sin^2(e2 / 2), the printed form with the last applied u
     """
 
     __members__: typing.ClassVar[dict[str, SurgeLaw]]
@@ -275,6 +277,11 @@ class PerformanceParams:
     """
 
     __hash__: typing.ClassVar[None]  # type: ignore[assignment]
+    @staticmethod
+    def fields() -> list[dict[str, typing.Any]]:
+        """
+        The field table, one dict per field (see ControllerParams.fields()); rho_0 must also exceed rho_inf, and delta_r + delta_l > 0.
+        """
     def __copy__(self) -> PerformanceParams: ...
     def __deepcopy__(self, memo: dict) -> PerformanceParams: ...
     def __eq__(self, other: typing.Any) -> bool:
@@ -301,45 +308,50 @@ class PerformanceParams:
     @property
     def delta_l(self) -> float:
         """
-        delta_l in [0, 1] (lower side)
+        delta_l (lower side); in [0, 1]
         """
     @delta_l.setter
     def delta_l(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def delta_r(self) -> float:
         """
-        delta_r in [0, 1] (upper side)
+        delta_r (upper side); in [0, 1]
         """
     @delta_r.setter
     def delta_r(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def mu(self) -> float:
         """
-        decay rate mu [1/s], > 0
+        decay rate mu [1/s]; in (0, inf)
         """
     @mu.setter
     def mu(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def rho_0(self) -> float:
         """
-        rho(t0) [m or rad], > rho_inf
+        rho(t0), also > rho_inf [m or rad]; in (0, inf)
         """
     @rho_0.setter
     def rho_0(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def rho_inf(self) -> float:
         """
-        lim rho(t) [m or rad], >= 0
+        lim rho(t) [m or rad]; in [0, inf)
         """
     @rho_inf.setter
     def rho_inf(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
 
 class ControllerParams:
     """
-    Controller parameters (defaults: the paper's section A values). Plain struct: constructing does not validate; validate() or Controller(params) raise ValueError naming the parameter, its value and the allowed range. Enum fields also accept their names.
+    Controller parameters (defaults: the paper's section A values). Plain struct: constructing does not validate; validate() or Controller(params) raise ValueError naming the parameter, its value and the allowed range. Enum fields also accept their names. The fields are declared once in a table (params.hpp): ControllerParams.fields().
     """
 
     __hash__: typing.ClassVar[None]  # type: ignore[assignment]
+    @staticmethod
+    def fields() -> list[dict[str, typing.Any]]:
+        """
+        The field table (params.hpp), one dict per field in declaration order: name, kind (number, number_or_inf, int, enum, array4, perf: how a TOML file spells it), type, default, range (text), lo/hi/lo_closed/hi_closed (numbers), allowed (enum names), unit, doc.
+        """
     def __copy__(self) -> ControllerParams: ...
     def __deepcopy__(self, memo: dict) -> ControllerParams: ...
     def __eq__(self, other: typing.Any) -> bool:
@@ -384,7 +396,7 @@ class ControllerParams:
         l_2: typing.SupportsFloat | typing.SupportsIndex = 2.0,
         iota: typing.SupportsFloat | typing.SupportsIndex = 4.0,
         tau_combination: TauCombination | str = TauCombination.sum,
-        tau_scale: numpy.typing.ArrayLike = (1.0, 1.0, 1.0, 1.0),
+        tau_scale: numpy.typing.ArrayLike = [1.0, 1.0, 1.0, 1.0],
         tau_max: typing.SupportsFloat | typing.SupportsIndex = 1000000.0,
         alpha: typing.SupportsFloat | typing.SupportsIndex = 0.5,
         surge_law: SurgeLaw | str = SurgeLaw.exact,
@@ -410,7 +422,7 @@ class ControllerParams:
         """
     def replace(self, **kwargs: typing.Any) -> ControllerParams:
         """
-        A copy with the given fields changed, e.g. p.replace(alpha=1.0, method='inflexible').
+        A copy with the given fields changed, e.g. p.replace(alpha=1.0, method='inflexible') (TypeError for an unknown field).
         """
     def validate(self) -> None:
         """
@@ -419,133 +431,133 @@ class ControllerParams:
     @property
     def alpha(self) -> float:
         """
-        class-K gain, alpha(h) = alpha h in (10) [1/s], > 0
+        class-K gain, alpha(h) = alpha h in (10) [1/s]; in (0, inf)
         """
     @alpha.setter
     def alpha(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def cos_e2_min(self) -> float:
         """
-        floor on cos(e2) in u* = A / cos(e2), in (0, 1)
+        floor on cos(e2) in u* = A / cos(e2); in (0, 1)
         """
     @cos_e2_min.setter
     def cos_e2_min(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def e1_min(self) -> float:
         """
-        e1 floor for phi_d, phi_d' [m], > 0
+        e1 floor for phi_d, phi_d' [m]; in (0, inf)
         """
     @e1_min.setter
     def e1_min(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def iota(self) -> float:
         """
-        iota of eq. (7): tau > 0 while d_o < iota R_o; > 1
+        iota of eq. (7): tau > 0 while d_o < iota R_o; in (1, inf)
         """
     @iota.setter
     def iota(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def kappa_1(self) -> float:
         """
-        kappa_1 of eq. (7) [1/s], > 0
+        kappa_1 of eq. (7) [1/s]; in (0, inf)
         """
     @kappa_1.setter
     def kappa_1(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def kappa_2(self) -> float:
         """
-        kappa_2 of eq. (7) [1/s], > 0
+        kappa_2 of eq. (7) [1/s]; in (0, inf)
         """
     @kappa_2.setter
     def kappa_2(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def l_1(self) -> float:
         """
-        L_1 of eq. (8) [1/s], > 0
+        L_1 of eq. (8) [1/s]; in (0, inf)
         """
     @l_1.setter
     def l_1(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def l_2(self) -> float:
         """
-        L_2 of eq. (8) [1/s], > 0
+        L_2 of eq. (8) [1/s]; in (0, inf)
         """
     @l_2.setter
     def l_2(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def max_obstacles(self) -> int:
         """
-        capacity preallocated for step(), in [1, 1e6]
+        capacity preallocated for step(); in [1, 1000000]
         """
     @max_obstacles.setter
     def max_obstacles(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
     def method(self) -> Method:
         """
-        which controller (Method or its name)
+        which controller of the paper's comparison; one of proposed, inflexible, no_filter (Method or its name)
         """
     @method.setter
     def method(self, arg1: Method | str) -> None: ...
     @property
     def perf_1(self) -> PerformanceParams:
         """
-        Performance function of e1, eq. (3) [m]: rho_0 = 13, rho_inf = 0.5, mu = 0.2, delta = 0.6
+        performance function of e1, eq. (3): rho_0 = 13, rho_inf = 0.5, mu = 0.2, delta = 0.6 [m]
         """
     @perf_1.setter
     def perf_1(self, arg0: PerformanceParams) -> None: ...
     @property
     def perf_2(self) -> PerformanceParams:
         """
-        Performance function of e2, eq. (3) [rad]: rho_0 = 1, rho_inf = 0.1, mu = 0.2, delta = 0.6
+        performance function of e2, eq. (3): rho_0 = 1, rho_inf = 0.1, mu = 0.2, delta = 0.6 [rad]
         """
     @perf_2.setter
     def perf_2(self, arg0: PerformanceParams) -> None: ...
     @property
     def q_max(self) -> float:
         """
-        saturation of |N/S| in (6), in (0, 1)
+        saturation of |N/S| in (6); in (0, 1)
         """
     @q_max.setter
     def q_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def surge_law(self) -> SurgeLaw:
         """
-        form of u* in eq. (8) (SurgeLaw or its name)
+        form of u* in eq. (8); one of exact, previous_u (SurgeLaw or its name)
         """
     @surge_law.setter
     def surge_law(self, arg1: SurgeLaw | str) -> None: ...
     @property
     def tau_combination(self) -> TauCombination:
         """
-        several obstacles: TauCombination.sum or .max (or its name)
+        several obstacles: the sum or the max of their eq. (7) inputs; one of sum, max (TauCombination or its name)
         """
     @tau_combination.setter
     def tau_combination(self, arg1: TauCombination | str) -> None: ...
     @property
     def tau_max(self) -> float:
         """
-        cap on each obstacle's tau (finite inside R_o) [-], > 0
+        cap on each obstacle's tau (finite inside R_o); in (0, inf)
         """
     @tau_max.setter
     def tau_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def tau_scale(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        factor on tau for each bound, order (1r, 1l, 2r, 2l); the paper: all 1; >= 0. Reads as a read-only ndarray (4,) copy; assign a sequence of 4 to change it.
+        factor on tau for each bound, order (1r, 1l, 2r, 2l); the paper: all 1; each in [0, inf). Reads as a read-only ndarray (4,) copy; assign a sequence of 4 to change it.
         """
     @tau_scale.setter
     def tau_scale(self, arg1: numpy.typing.ArrayLike) -> None: ...
     @property
     def u_max(self) -> float:
         """
-        |u| <= u_max [m/s], > 0 (inf: no limit)
+        |u| <= u_max (inf: no limit) [m/s]; in (0, inf]
         """
     @u_max.setter
     def u_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def w_max(self) -> float:
         """
-        |w| <= w_max [rad/s], > 0 (inf: no limit); a hard box in (11)
+        |w| <= w_max (inf: no limit); a hard box in (11) [rad/s]; in (0, inf]
         """
     @w_max.setter
     def w_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
@@ -1481,10 +1493,9 @@ class Diagnostics:
         """
         Every attribute as a dict name -> value.
         """
-    @property
-    def a(self) -> numpy.typing.NDArray[numpy.float64]:
+    def record(self) -> dict[str, float]:
         """
-        A_o of (11) [m^2]
+        The step record as SimulationResult stores it: a dict of the scalar columns (SimulationResult.columns() without the per-obstacle ones and status), name -> float.
         """
     @property
     def a_surge(self) -> float:
@@ -1497,19 +1508,74 @@ class Diagnostics:
         row binding at the applied w
         """
     @property
-    def b(self) -> numpy.typing.NDArray[numpy.float64]:
+    def cbf_a(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        b_o of (11) [m^2/s]
+        A_o of (11) [m^2], per obstacle
+        """
+    @property
+    def cbf_b(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        b_o of (11) [m^2/s], per obstacle
         """
     @property
     def distance(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        d_o [m]
+        d_o [m], per obstacle
         """
     @property
     def e(self) -> numpy.typing.NDArray[numpy.float64]:
         """
         errors (e1 [m], e2 [rad]), eq. (2)
+        """
+    @property
+    def e1(self) -> float:
+        """
+        distance error e1, eq. (2) [m]
+        """
+    @property
+    def e1_lower(self) -> float:
+        """
+        flexible lower bound -ebar_1l, eq. (4) [m]
+        """
+    @property
+    def e1_lower_inflexible(self) -> float:
+        """
+        inflexible lower bound -e_1l, eq. (3) [m]
+        """
+    @property
+    def e1_upper(self) -> float:
+        """
+        flexible upper bound ebar_1r, eq. (4) [m]
+        """
+    @property
+    def e1_upper_inflexible(self) -> float:
+        """
+        inflexible upper bound e_1r, eq. (3) [m]
+        """
+    @property
+    def e2(self) -> float:
+        """
+        heading error e2, eq. (2) [rad]
+        """
+    @property
+    def e2_lower(self) -> float:
+        """
+        flexible lower bound -ebar_2l, eq. (4) [rad]
+        """
+    @property
+    def e2_lower_inflexible(self) -> float:
+        """
+        inflexible lower bound -e_2l, eq. (3) [rad]
+        """
+    @property
+    def e2_upper(self) -> float:
+        """
+        flexible upper bound ebar_2r, eq. (4) [rad]
+        """
+    @property
+    def e2_upper_inflexible(self) -> float:
+        """
+        inflexible upper bound e_2r, eq. (3) [rad]
         """
     @property
     def e_dot(self) -> numpy.typing.NDArray[numpy.float64]:
@@ -1550,6 +1616,26 @@ class Diagnostics:
     def eta(self) -> numpy.typing.NDArray[numpy.float64]:
         """
         auxiliary states eta at t (1r, 1l, 2r, 2l), eq. (7)
+        """
+    @property
+    def eta_1l(self) -> float:
+        """
+        auxiliary state eta_1l, eq. (7) [m]
+        """
+    @property
+    def eta_1r(self) -> float:
+        """
+        auxiliary state eta_1r, eq. (7) [m]
+        """
+    @property
+    def eta_2l(self) -> float:
+        """
+        auxiliary state eta_2l, eq. (7) [rad]
+        """
+    @property
+    def eta_2r(self) -> float:
+        """
+        auxiliary state eta_2r, eq. (7) [rad]
         """
     @property
     def eta_dot(self) -> numpy.typing.NDArray[numpy.float64]:
@@ -1599,7 +1685,7 @@ class Diagnostics:
     @property
     def h(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        h_o, eq. (9) [m^2]
+        h_o of eq. (9) [m^2], per obstacle
         """
     @property
     def infeasible(self) -> numpy.typing.NDArray[numpy.bool]:
@@ -1627,9 +1713,14 @@ class Diagnostics:
         number of obstacles of the step (0 after a zero command)
         """
     @property
+    def phi(self) -> float:
+        """
+        heading (not wrapped) [rad]
+        """
+    @property
     def phi_d(self) -> float:
         """
-        desired heading (held while e1 < e1_min) [rad]
+        desired heading [rad]
         """
     @property
     def phi_d_dot(self) -> float:
@@ -1674,7 +1765,7 @@ class Diagnostics:
     @property
     def tau(self) -> float:
         """
-        combined obstacle input before tau_scale
+        combined obstacle input tau, eq. (7)
         """
     @property
     def tau_bounds(self) -> numpy.typing.NDArray[numpy.float64]:
@@ -1689,7 +1780,7 @@ class Diagnostics:
     @property
     def u(self) -> float:
         """
-        applied surge speed (after u_max) [m/s]
+        applied surge speed [m/s]
         """
     @property
     def u_star(self) -> float:
@@ -1717,9 +1808,29 @@ class Diagnostics:
         w* of eq. (8) [rad/s]
         """
     @property
+    def x(self) -> float:
+        """
+        x [m]
+        """
+    @property
+    def y(self) -> float:
+        """
+        y [m]
+        """
+    @property
     def zeta(self) -> numpy.typing.NDArray[numpy.float64]:
         """
         transformed errors, eq. (6)
+        """
+    @property
+    def zeta_1(self) -> float:
+        """
+        transformed error zeta_1, eq. (6)
+        """
+    @property
+    def zeta_2(self) -> float:
+        """
+        transformed error zeta_2, eq. (6)
         """
 
 class Controller:
@@ -2018,6 +2129,11 @@ class SimulationResult:
     """
     Recorded signals of simulate(): row k is the state at t[k] and the command held on [t[k], t[k] + dt). Arrays are read-only views of the C++ buffers (no copy); per-obstacle arrays have shape (rows, n_obstacles) and are NaN on zero-command rows.
     """
+    @staticmethod
+    def columns() -> list[dict[str, typing.Any]]:
+        """
+        The step-record columns (simulator.hpp, SAFETRACK_STEP_COLUMNS / SAFETRACK_OBSTACLE_COLUMNS) in order, one dict each: name, unit, doc, per_obstacle, dtype. The same names are the attributes of SimulationResult, the keys of Diagnostics.record() and the CSV columns.
+        """
     def __getstate__(self) -> dict: ...
     def __len__(self) -> int:
         """
@@ -2037,12 +2153,12 @@ class SimulationResult:
     @property
     def cbf_a(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        A_o of (11) [m^2], (rows, n_obstacles), ndarray float64
+        A_o of (11) [m^2], ndarray float64 (rows, n_obstacles)
         """
     @property
     def cbf_b(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        b_o of (11) [m^2/s], (rows, n_obstacles), ndarray float64
+        b_o of (11) [m^2/s], ndarray float64 (rows, n_obstacles)
         """
     @property
     def completed(self) -> bool:
@@ -2052,77 +2168,77 @@ class SimulationResult:
     @property
     def distance(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        d_o [m], (rows, n_obstacles), ndarray float64
+        d_o [m], ndarray float64 (rows, n_obstacles)
         """
     @property
     def e1(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        distance error e1 [m], eq. (2), ndarray float64 (rows,)
+        distance error e1, eq. (2) [m], ndarray float64 (rows,)
         """
     @property
     def e1_lower(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        flexible lower bound -ebar_1l [m], eq. (4), ndarray float64 (rows,)
+        flexible lower bound -ebar_1l, eq. (4) [m], ndarray float64 (rows,)
         """
     @property
     def e1_lower_inflexible(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        inflexible lower bound -e_1l [m], eq. (3), ndarray float64 (rows,)
+        inflexible lower bound -e_1l, eq. (3) [m], ndarray float64 (rows,)
         """
     @property
     def e1_upper(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        flexible upper bound ebar_1r [m], eq. (4), ndarray float64 (rows,)
+        flexible upper bound ebar_1r, eq. (4) [m], ndarray float64 (rows,)
         """
     @property
     def e1_upper_inflexible(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        inflexible upper bound e_1r [m], eq. (3), ndarray float64 (rows,)
+        inflexible upper bound e_1r, eq. (3) [m], ndarray float64 (rows,)
         """
     @property
     def e2(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        heading error e2 [rad], eq. (2), ndarray float64 (rows,)
+        heading error e2, eq. (2) [rad], ndarray float64 (rows,)
         """
     @property
     def e2_lower(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        flexible lower bound -ebar_2l [rad], eq. (4), ndarray float64 (rows,)
+        flexible lower bound -ebar_2l, eq. (4) [rad], ndarray float64 (rows,)
         """
     @property
     def e2_lower_inflexible(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        inflexible lower bound -e_2l [rad], eq. (3), ndarray float64 (rows,)
+        inflexible lower bound -e_2l, eq. (3) [rad], ndarray float64 (rows,)
         """
     @property
     def e2_upper(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        flexible upper bound ebar_2r [rad], eq. (4), ndarray float64 (rows,)
+        flexible upper bound ebar_2r, eq. (4) [rad], ndarray float64 (rows,)
         """
     @property
     def e2_upper_inflexible(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        inflexible upper bound e_2r [rad], eq. (3), ndarray float64 (rows,)
+        inflexible upper bound e_2r, eq. (3) [rad], ndarray float64 (rows,)
         """
     @property
     def eta_1l(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        auxiliary state eta_1l, eq. (7), ndarray float64 (rows,)
+        auxiliary state eta_1l, eq. (7) [m], ndarray float64 (rows,)
         """
     @property
     def eta_1r(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        auxiliary state eta_1r, eq. (7), ndarray float64 (rows,)
+        auxiliary state eta_1r, eq. (7) [m], ndarray float64 (rows,)
         """
     @property
     def eta_2l(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        auxiliary state eta_2l, eq. (7), ndarray float64 (rows,)
+        auxiliary state eta_2l, eq. (7) [rad], ndarray float64 (rows,)
         """
     @property
     def eta_2r(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        auxiliary state eta_2r, eq. (7), ndarray float64 (rows,)
+        auxiliary state eta_2r, eq. (7) [rad], ndarray float64 (rows,)
         """
     @property
     def failure_status(self) -> int:
@@ -2142,7 +2258,7 @@ class SimulationResult:
     @property
     def h(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        h_o of eq. (9) [m^2], (rows, n_obstacles), ndarray float64
+        h_o of eq. (9) [m^2], ndarray float64 (rows, n_obstacles)
         """
     @property
     def n_obstacles(self) -> int:
@@ -2152,7 +2268,7 @@ class SimulationResult:
     @property
     def phi(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        heading [rad] (not wrapped), ndarray float64 (rows,)
+        heading (not wrapped) [rad], ndarray float64 (rows,)
         """
     @property
     def phi_d(self) -> numpy.typing.NDArray[numpy.float64]:
@@ -2182,7 +2298,7 @@ class SimulationResult:
     @property
     def t(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        time of each recorded step [s], ndarray float64 (rows,)
+        time of the step [s], ndarray float64 (rows,)
         """
     @property
     def tau(self) -> numpy.typing.NDArray[numpy.float64]:

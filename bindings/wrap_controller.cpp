@@ -111,8 +111,10 @@ void wrap_controller(py::module_& m) {
   def_scalar(                                                                                \
       dg, #name,                                                                             \
       [](const safetrack::Diagnostics& d) {                                                  \
-        const safetrack::Pose& p = d.pose;                                                   \
-        (void)p;                                                                             \
+        const safetrack::Pose& p = d.pose; /* no sensor: the pose the step used */           \
+        const safetrack::Pose& seen = d.pose;                                                \
+        const safetrack::TrackingErrors* truth = nullptr;                                    \
+        (void)p, (void)seen, (void)truth;                                                    \
         return value;                                                                        \
       },                                                                                     \
       (std::string(doc) + (std::string(unit) == "-" ? "" : " [" + std::string(unit) + "]")) \
@@ -247,7 +249,7 @@ void wrap_controller(py::module_& m) {
         return out;
       },
       "The step record as SimulationResult stores it: a dict of the scalar columns "
-      "(SimulationResult.columns() without the per-obstacle ones and status), name -> float.");
+      "(SimulationResult.schema() without the per-obstacle ones and status), name -> float.");
   dg.def("__repr__", [](const DiagnosticsSnapshot& s) {
     return "Diagnostics(t=" + fmt_value(s.d.t) + ", e=[" + fmt_value(s.d.err[0].e) + ", " +
            fmt_value(s.d.err[1].e) + "], u=" + fmt_value(s.d.u) + ", w=" + fmt_value(s.d.w) +

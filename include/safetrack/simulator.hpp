@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -13,6 +14,7 @@
 #include "safetrack/controller.hpp"
 #include "safetrack/enums.hpp"
 #include "safetrack/obstacle.hpp"
+#include "safetrack/sensing.hpp"
 #include "safetrack/trajectory.hpp"
 #include "safetrack/unicycle.hpp"
 
@@ -28,21 +30,25 @@ struct SimulationOptions {
   //! Stop at the first step whose status has any of these bits (failure recorded).
   std::uint32_t stop_on = status::zero_command | status::bound_violation | status::e2_singular |
                           status::e1_floor;
+  //! Pose sensor (sensing.hpp): the controller sees its measurements; none = the true pose.
+  std::optional<SensorParams> sensing;
 };
 
 // clang-format off
 //! The step record, declared once: X(name, value, unit, doc), the value an expression of the
-//! pose p and the Diagnostics d of the step. It generates SimulationResult's columns and
-//! record(), the Python views (SimulationResult, Diagnostics.record(), the continuous-time
-//! result) and the CSV columns; one spelling per signal everywhere.
+//! true pose p, the Diagnostics d of the step, the pose `seen` by the controller and the true
+//! errors `truth` (both only with a sensor: truth is null without one). It generates
+//! SimulationResult's columns and record(), the Python views (SimulationResult,
+//! Diagnostics.record(), the continuous-time result) and the CSV columns; one spelling per
+//! signal everywhere.
 #define SAFETRACK_STEP_COLUMNS(X)                                                              \
   X(t, d.t, "s", "time of the step")                                                           \
   X(x, p.x, "m", "x")                                                                          \
   X(y, p.y, "m", "y")                                                                          \
   X(phi, p.phi, "rad", "heading (not wrapped)")                                                \
-  X(e1, d.err[0].e, "m", "distance error e1, eq. (2)")                                         \
-  X(e2, d.err[1].e, "rad", "heading error e2, eq. (2)")                                        \
-  X(phi_d, d.phi_d, "rad", "desired heading")                                                  \
+  X(e1, (truth ? truth->e1 : d.err[0].e), "m", "distance error e1, eq. (2) (true)")           \
+  X(e2, (truth ? truth->e2 : d.err[1].e), "rad", "heading error e2, eq. (2) (true)")           \
+  X(phi_d, (truth ? truth->phi_d : d.phi_d), "rad", "desired heading (true)")                  \
   X(e1_upper, d.err[0].ebar_r, "m", "flexible upper bound ebar_1r, eq. (4)")                    \
   X(e1_lower, -d.err[0].ebar_l, "m", "flexible lower bound -ebar_1l, eq. (4)")                  \
   X(e2_upper, d.err[1].ebar_r, "rad", "flexible upper bound ebar_2r, eq. (4)")                  \
@@ -65,7 +71,12 @@ struct SimulationOptions {
   X(w_star, d.w_star, "rad/s", "w* of eq. (8)")                                                \
   X(w_opt, d.w_opt, "rad/s", "filtered w of QP (11)")                                          \
   X(u, d.u, "m/s", "applied surge speed")                                                      \
-  X(w, d.w, "rad/s", "applied angular speed")
+  X(w, d.w, "rad/s", "applied angular speed")                                                 \
+  X(x_measured, (truth ? seen.x : p.x), "m", "x the controller saw (sensing)")                \
+  X(y_measured, (truth ? seen.y : p.y), "m", "y the controller saw (sensing)")                \
+  X(phi_measured, (truth ? seen.phi : p.phi), "rad", "heading the controller saw")             \
+  X(e1_measured, d.err[0].e, "m", "e1 the controller saw")                                     \
+  X(e2_measured, d.err[1].e, "rad", "e2 the controller saw")
 
 //! Per-obstacle columns of the step record: X(name, value for obstacle k, unit, doc).
 #define SAFETRACK_OBSTACLE_COLUMNS(X)                                                          \
@@ -111,8 +122,11 @@ struct SimulationResult {
 #undef SAFETRACK_COLUMN_PTR_
   }
 
-  //! Append the row of one step: p the robot's pose, d the controller's diagnostics.
-  void record(const Pose& p, const Diagnostics& d) {
+  //! Append the row of one step: `p` the true pose, `d` the controller's diagnostics, `seen` the
+  //! pose the controller saw; `truth` the true errors when they differ from the controller's (a
+  //! sensor), else null.
+  void record(const Pose& p, const Diagnostics& d, const Pose& seen = {},
+              const TrackingErrors* truth = nullptr) {
 #define SAFETRACK_COLUMN_PUSH_(name, value, unit, doc) name.push_back(value);
     SAFETRACK_STEP_COLUMNS(SAFETRACK_COLUMN_PUSH_)
     status.push_back(d.status);
@@ -153,6 +167,7 @@ inline void validate(const SimulationOptions& o) {
   detail::require(o.substeps >= 1, "substeps", o.substeps, "[1, inf)");
   detail::require(o.record_every >= 1, "record_every", static_cast<double>(o.record_every),
                   "[1, inf)");
+  if (o.sensing) validate(*o.sensing);
   if ((o.t_final - o.t0) / o.dt > 1e9)
     throw std::invalid_argument("(t_final - t0) / dt = " + detail::fmt((o.t_final - o.t0) / o.dt) +
                                 " steps is out of range; allowed: [1, 1e9]");
@@ -183,15 +198,36 @@ inline SimulationResult simulate(const ControllerParams& params, const Trajector
 
   Pose pose = initial;
   move_obstacles(opt.t0);
-  res.reset_report = ctrl.reset(opt.t0, pose, reference.sample(opt.t0), now);
+  std::optional<SensorModel> sensor;
+  Pose seen = pose;
+  if (opt.sensing) {
+    sensor.emplace(*opt.sensing);
+    seen = sensor->measure(pose);  // frame 0: reset and the first step
+  }
+  res.reset_report = ctrl.reset(opt.t0, seen, reference.sample(opt.t0), now);
   res.completed = true;
   const double h = opt.dt / opt.substeps;
   for (std::size_t k = 0; k < steps; ++k) {
     const double t = opt.t0 + static_cast<double>(k) * opt.dt;
     move_obstacles(t);
-    const Command c = ctrl.step(t, pose, reference.sample(t), now, opt.dt);
+    // With a sensor the controller sees `seen`; the record keeps the true pose and errors.
+    if (sensor && k > 0) seen = sensor->measure(pose);
+    const ReferenceSample ref = reference.sample(t);
+    const Command c = ctrl.step(t, sensor ? seen : pose, ref, now, opt.dt);
     const bool stop = (c.status & opt.stop_on) != 0;
-    if (k % opt.record_every == 0 || stop) res.record(pose, ctrl.diagnostics());
+    if (k % opt.record_every == 0 || stop) {
+      const Diagnostics& d = ctrl.diagnostics();
+      if (!sensor) {
+        res.record(pose, d);
+      } else {
+        TrackingErrors truth = tracking_errors(pose, ref.position);
+        if (truth.e1 < p.e1_min) {  // phi_d undefined there: the controller's held value
+          truth.phi_d = d.phi_d;
+          truth.e2 = wrap_angle(truth.phi_d - pose.phi);
+        }
+        res.record(pose, d, seen, &truth);
+      }
+    }
     res.steps = k + 1;
     if (stop) {
       res.completed = false;

@@ -91,13 +91,16 @@ _NEAR_LIMIT = 1e-6
 
 _ZERO_COMMAND = int(_core.status.zero_command)
 
-# The step record of the C++ simulator (SimulationResult.columns()): float columns.
-_SCALAR_COLUMNS: tuple[str, ...] = tuple(
-    c["name"] for c in _core.SimulationResult.columns()
+# The step record of the C++ simulator (SimulationResult.schema()): its float columns; the
+# *_measured ones equal the true signals here (no sensor in continuous time).
+_STEP_COLUMNS: tuple[str, ...] = tuple(
+    c["name"] for c in _core.SimulationResult.schema()
     if not c["per_obstacle"] and c["dtype"] == "float64"
 )  # fmt: skip
+_MEASURED_COLUMNS: tuple[str, ...] = tuple(c for c in _STEP_COLUMNS if c.endswith("_measured"))
+_SCALAR_COLUMNS: tuple[str, ...] = tuple(c for c in _STEP_COLUMNS if c not in _MEASURED_COLUMNS)
 _OBSTACLE_COLUMNS: tuple[str, ...] = tuple(
-    c["name"] for c in _core.SimulationResult.columns()
+    c["name"] for c in _core.SimulationResult.schema()
     if c["per_obstacle"] and c["dtype"] == "float64"
 )  # fmt: skip
 
@@ -171,9 +174,16 @@ class ContinuousResult:
     def __len__(self) -> int:
         return self.rows
 
+    # No sensor model in continuous time: the controller sees the true pose.
+    x_measured = property(lambda self: self.x, doc="= x (no sensor in continuous time)")
+    y_measured = property(lambda self: self.y, doc="= y")
+    phi_measured = property(lambda self: self.phi, doc="= phi")
+    e1_measured = property(lambda self: self.e1, doc="= e1")
+    e2_measured = property(lambda self: self.e2, doc="= e2")
+
     def as_dict(self) -> dict[str, np.ndarray]:
         """Every recorded signal as a dict name -> ndarray (as SimulationResult.as_dict)."""
-        d = {n: getattr(self, n) for n in _SCALAR_COLUMNS}
+        d = {n: getattr(self, n) for n in _SCALAR_COLUMNS + _MEASURED_COLUMNS}
         d["status"] = self.status
         for n in _OBSTACLE_COLUMNS:
             d[n] = getattr(self, n)
@@ -336,8 +346,9 @@ def _record(
         _, cmd = loop._evaluate(t, y)
         d = loop.ctrl.diagnostics
         status[k] = int(cmd.status)
-        for name, value in d.record().items():
-            cols[name][k] = value
+        row = d.record()
+        for name in _SCALAR_COLUMNS:
+            cols[name][k] = row[name]
         if m:
             if d.n_obstacles == m:
                 for name in _OBSTACLE_COLUMNS:

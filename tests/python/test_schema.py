@@ -169,7 +169,7 @@ def test_one_spelling_per_signal() -> None:
     sc = load_scenario("paper")
     r = st.simulate(sc.params, sc.reference, sc.obstacles, sc.initial_pose, t_final=0.02,
                     dt=1e-3)
-    columns = st.SimulationResult.columns()
+    columns = st.SimulationResult.schema()
     names = [c["name"] for c in columns]
     assert set(names) == set(r.as_dict())
     assert CSV_COLUMNS == tuple(c["name"] for c in columns if not c["per_obstacle"])

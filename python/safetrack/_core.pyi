@@ -1497,7 +1497,7 @@ class Diagnostics:
         """
     def record(self) -> dict[str, float]:
         """
-        The step record as SimulationResult stores it: a dict of the scalar columns (SimulationResult.columns() without the per-obstacle ones and status), name -> float.
+        The step record as SimulationResult stores it: a dict of the scalar columns (SimulationResult.schema() without the per-obstacle ones and status), name -> float.
         """
     @property
     def a_surge(self) -> float:
@@ -1532,7 +1532,7 @@ class Diagnostics:
     @property
     def e1(self) -> float:
         """
-        distance error e1, eq. (2) [m]
+        distance error e1, eq. (2) (true) [m]
         """
     @property
     def e1_lower(self) -> float:
@@ -1543,6 +1543,11 @@ class Diagnostics:
     def e1_lower_inflexible(self) -> float:
         """
         inflexible lower bound -e_1l, eq. (3) [m]
+        """
+    @property
+    def e1_measured(self) -> float:
+        """
+        e1 the controller saw [m]
         """
     @property
     def e1_upper(self) -> float:
@@ -1557,7 +1562,7 @@ class Diagnostics:
     @property
     def e2(self) -> float:
         """
-        heading error e2, eq. (2) [rad]
+        heading error e2, eq. (2) (true) [rad]
         """
     @property
     def e2_lower(self) -> float:
@@ -1568,6 +1573,11 @@ class Diagnostics:
     def e2_lower_inflexible(self) -> float:
         """
         inflexible lower bound -e_2l, eq. (3) [rad]
+        """
+    @property
+    def e2_measured(self) -> float:
+        """
+        e2 the controller saw [rad]
         """
     @property
     def e2_upper(self) -> float:
@@ -1722,12 +1732,17 @@ class Diagnostics:
     @property
     def phi_d(self) -> float:
         """
-        desired heading [rad]
+        desired heading (true) [rad]
         """
     @property
     def phi_d_dot(self) -> float:
         """
         phi_d' with the applied u [rad/s]
+        """
+    @property
+    def phi_measured(self) -> float:
+        """
+        heading the controller saw [rad]
         """
     @property
     def q(self) -> numpy.typing.NDArray[numpy.float64]:
@@ -1815,9 +1830,19 @@ class Diagnostics:
         x [m]
         """
     @property
+    def x_measured(self) -> float:
+        """
+        x the controller saw (sensing) [m]
+        """
+    @property
     def y(self) -> float:
         """
         y [m]
+        """
+    @property
+    def y_measured(self) -> float:
+        """
+        y the controller saw (sensing) [m]
         """
     @property
     def zeta(self) -> numpy.typing.NDArray[numpy.float64]:
@@ -2221,9 +2246,9 @@ class SimulationResult:
     Recorded signals of simulate(): row k is the state at t[k] and the command held on [t[k], t[k] + dt). Arrays are read-only views of the C++ buffers (no copy); per-obstacle arrays have shape (rows, n_obstacles) and are NaN on zero-command rows.
     """
     @staticmethod
-    def columns() -> list[dict[str, typing.Any]]:
+    def schema() -> list[dict[str, typing.Any]]:
         """
-        The step-record columns (simulator.hpp, SAFETRACK_STEP_COLUMNS / SAFETRACK_OBSTACLE_COLUMNS) in order, one dict each: name, unit, doc, per_obstacle, dtype. The same names are the attributes of SimulationResult, the keys of Diagnostics.record() and the CSV columns.
+        The step-record columns (simulator.hpp, SAFETRACK_STEP_COLUMNS / SAFETRACK_OBSTACLE_COLUMNS) in order, one dict each: name, unit, doc, per_obstacle, dtype. The same names are the attributes of SimulationResult, the keys of Diagnostics.record() and the CSV columns (columns() returns the recorded values).
         """
     def __getstate__(self) -> dict: ...
     def __len__(self) -> int:
@@ -2280,7 +2305,7 @@ class SimulationResult:
     @property
     def e1(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        distance error e1, eq. (2) [m], ndarray float64 (rows,)
+        distance error e1, eq. (2) (true) [m], ndarray float64 (rows,)
         """
     @property
     def e1_lower(self) -> numpy.typing.NDArray[numpy.float64]:
@@ -2310,7 +2335,7 @@ class SimulationResult:
     @property
     def e2(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        heading error e2, eq. (2) [rad], ndarray float64 (rows,)
+        heading error e2, eq. (2) (true) [rad], ndarray float64 (rows,)
         """
     @property
     def e2_lower(self) -> numpy.typing.NDArray[numpy.float64]:
@@ -2390,7 +2415,7 @@ class SimulationResult:
     @property
     def phi_d(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        desired heading [rad], ndarray float64 (rows,)
+        desired heading (true) [rad], ndarray float64 (rows,)
         """
     @property
     def phi_measured(self) -> numpy.typing.NDArray[numpy.float64]:
@@ -2460,7 +2485,7 @@ class SimulationResult:
     @property
     def x_measured(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        x the controller saw [m] (sensing), ndarray float64 (rows,)
+        x the controller saw (sensing) [m], ndarray float64 (rows,)
         """
     @property
     def y(self) -> numpy.typing.NDArray[numpy.float64]:
@@ -2470,7 +2495,7 @@ class SimulationResult:
     @property
     def y_measured(self) -> numpy.typing.NDArray[numpy.float64]:
         """
-        y the controller saw [m] (sensing), ndarray float64 (rows,)
+        y the controller saw (sensing) [m], ndarray float64 (rows,)
         """
     @property
     def zeta_1(self) -> numpy.typing.NDArray[numpy.float64]:

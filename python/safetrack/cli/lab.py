@@ -20,6 +20,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Callable
 
+from ..scenarios import METHOD_NAMES
+
 
 def _number(name: str, low: float = 0.0, low_open: bool = False, high: float = math.inf,
             high_open: bool = False) -> Callable[[str], float]:
@@ -103,7 +105,7 @@ def register(subparsers: Any) -> None:
     hil.add_argument("--preset", default=None,
                      help="bridge controller preset (default: [lcm].preset, else robust when "
                           "the scenario has it, else paper)")
-    hil.add_argument("--method", default=None, choices=("proposed", "inflexible", "no_filter"),
+    hil.add_argument("--method", default=None, choices=METHOD_NAMES,
                      help="bridge controller method")
     hil.add_argument("--mode", default=None, choices=("on_pose", "fixed_rate"),
                      help="bridge step mode (default: the scenario's [lcm].mode)")

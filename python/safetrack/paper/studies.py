@@ -26,10 +26,10 @@ RADIUS_FACTORS: tuple[float, ...] = (0.8, 1.2)
 #: dt scan of the paper preset (where the sampled controller breaks).
 PAPER_DT_SCAN: tuple[float, ...] = (1e-4, 1e-3, 5e-3, 1e-2, 2e-2)
 
-#: Names of the four tau_scale entries.
+#: Names of the four tau_scale entries (enums.hpp's kBoundNames order).
 TAU_SCALE_NAMES: tuple[str, ...] = ("1r", "1l", "2r", "2l")
 
-_PERF_FIELDS: tuple[str, ...] = ("rho_0", "rho_inf", "mu", "delta_r", "delta_l")
+_PERF_FIELDS: tuple[str, ...] = tuple(f["name"] for f in _core.PerformanceParams.fields())
 
 
 # ---------------------------------------------------------------- parameter changes ---

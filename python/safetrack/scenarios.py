@@ -397,6 +397,7 @@ _ENUMS: dict[str, Any] = {
 #: Every ControllerParams field and how the file spells it (number, number_or_inf, int, enum,
 #: array4, perf), in declaration order.
 CONTROLLER_FIELDS: dict[str, str] = {f["name"]: f["kind"] for f in ControllerParams.fields()}
+_FIELDS: dict[str, dict[str, Any]] = {f["name"]: f for f in ControllerParams.fields()}
 
 
 def _toml_float(v: float) -> str:
@@ -457,9 +458,10 @@ def _apply_controller(
             params.tau_scale = rd.vector(value, kp, 4)
         elif kind == "int":
             n = rd.integer(value, kp)
-            if not 1 <= n <= 1_000_000:
-                rd.fail(kp, f"{n} is out of range; allowed: [1, 1000000]")
-            params.max_obstacles = n
+            f = _FIELDS[key]
+            if not f["lo"] <= n <= f["hi"]:  # the table's closed range (max_obstacles)
+                rd.fail(kp, f"{n} is out of range; allowed: {f['range']}")
+            setattr(params, key, n)
         else:
             setattr(params, key, rd.number(value, kp, allow_inf=(kind == "number_or_inf")))
     return params

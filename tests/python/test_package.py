@@ -22,12 +22,7 @@ PACKAGE_DIR = Path(__file__).resolve().parents[2] / "python" / "safetrack"
 #: Longest function allowed without a listed reason [lines, def to last line].
 MAX_FUNCTION_LINES = 80
 #: "module:function" -> why it stays long.
-LONG_FUNCTIONS: dict[str, str] = {
-    # hil.py is edited at the same time by the bridge-hardening work (issue 9); these two are
-    # split after that lands, so that its merge stays clean.
-    "safetrack.lab.hil:run_hil": "process orchestration (bridge, arena, logger), one cleanup path",
-    "safetrack.lab.hil:summarise": "one summary dict assembled from the log and the processes",
-}
+LONG_FUNCTIONS: dict[str, str] = {}
 
 
 def _module_names() -> list[str]:

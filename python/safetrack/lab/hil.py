@@ -261,42 +261,90 @@ def arena_argv(cfg: Path, url: str, o: HilOptions, stats: Path, duration: float)
     return argv
 
 
+def _bridge_argv(bridge: Path, cfg: Path, url: str, o: HilOptions,
+                 preset: str | None) -> list[str]:
+    """The command line of safetrack-bridge for this run."""
+    argv = [str(bridge), "--config", str(cfg), "--lcm-url", url]
+    for flag, value in (("--preset", preset), ("--method", o.method), ("--mode", o.mode)):
+        if value:
+            argv += [flag, value]
+    if o.watchdog is not None:
+        argv += ["--watchdog", repr(float(o.watchdog))]
+    elif o.lockstep:
+        # Lockstep runs on the arena's simulated clock (the robot does not move while the arena
+        # waits for a command): a late frame on a busy machine is no danger there, so the
+        # bridge's real-time watchdog gets the arena's lockstep timeout and more.
+        argv += ["--watchdog", "1.0"]
+    if o.lockstep:
+        # The frames' utimes are simulated time, not the wall clock: only a stall longer than
+        # this may count as a clock step.
+        argv += ["--time-window", "10"]
+    argv += list(o.extra_bridge_args)
+    return argv
+
+
+def _run_children(children: dict[str, Child], o: HilOptions, cfg: Path, url: str,
+                  out: Path, log_path: Path, stats_path: Path, bridge_argv: list[str],
+                  duration: float, env: dict[str, str], channels: dict[str, str]) -> None:
+    """Start the logger, the bridge (ready when it publishes a command) and the arena, and wait
+    for the arena to end; HilError when a process fails. ``children`` collects the started
+    processes for the caller to stop."""
+    children["logger"] = Child("lcm-logger", [str(lcm_logger_path()), "-q", "-f",
+                                              f"--lcm-url={url}", str(log_path)],
+                               out / "logger.log", env)
+    time.sleep(0.5)  # lcm-logger has no readiness signal
+    if not children["logger"].alive():
+        raise HilError(f"lcm-logger exited: {children['logger'].tail()}")
+    children["bridge"] = Child("safetrack-bridge", bridge_argv, out / "bridge.log", env)
+    if not wait_for_message(url, channels["command"], o.ready_timeout,
+                            children["bridge"].alive):
+        b = children["bridge"]
+        raise HilError(
+            f"safetrack-bridge did not publish on {channels['command']} within "
+            f"{o.ready_timeout:g} s (exit code {b.proc.poll()}):\n{b.tail()}")
+    children["arena"] = Child("arena", arena_argv(cfg, url, o, stats_path, duration),
+                              out / "arena.log", env)
+    arena = children["arena"]
+    deadline = time.monotonic() + duration + 60.0
+    while arena.alive():
+        if not children["bridge"].alive():
+            raise HilError(f"safetrack-bridge exited during the run "
+                           f"(code {children['bridge'].proc.poll()}):\n"
+                           f"{children['bridge'].tail()}")
+        if time.monotonic() > deadline:
+            raise HilError("the arena did not finish in time")
+        time.sleep(0.05)
+    arena.wait(1.0)
+    if arena.returncode != 0:
+        raise HilError(f"the arena failed (code {arena.returncode}):\n{arena.tail()}")
+
+
+def _output_paths(o: HilOptions, sc: Scenario) -> tuple[Path, Path, Path]:
+    """The output directory (created), the log and the arena's stats; stale results removed."""
+    out = Path(o.out) if o.out is not None else Path("out") / "hil" / sc.name
+    out.mkdir(parents=True, exist_ok=True)
+    stats_path = out / "arena.json"
+    for stale in (stats_path, out / "summary.json"):
+        stale.unlink(missing_ok=True)
+    return out, out / "hil.lcm", stats_path
+
+
 def run_hil(options: HilOptions | None = None) -> dict[str, Any]:
     """Run the scenario closed over LCM (see the module docstring); returns the summary."""
     o = options or HilOptions()
     sc = load_scenario(o.scenario)
     cfg = scenario_file(sc)
-    out = Path(o.out) if o.out is not None else Path("out") / "hil" / sc.name
-    out.mkdir(parents=True, exist_ok=True)
-    url = o.lcm_url or free_udpm_url()
     duration = o.duration if o.duration is not None else sc.t_final - sc.t0
     if not (math.isfinite(duration) and duration > 0):
         raise ValueError(f"duration = {duration!r} is out of range; allowed: (0, inf)")
+    out, log_path, stats_path = _output_paths(o, sc)
+    url = o.lcm_url or free_udpm_url()
     channels = lcm_channels(sc)
-    log_path = out / "hil.lcm"
-    stats_path = out / "arena.json"
-    for stale in (stats_path, out / "summary.json"):
-        stale.unlink(missing_ok=True)
     bridge = Path(o.bridge) if o.bridge is not None else bridge_path()
-    bridge_argv = [str(bridge), "--config", str(cfg), "--lcm-url", url]
     preset = default_preset(sc) if o.preset is None else o.preset
     settings = sc.extra.get("lcm", {}) if sc.extra else {}
     effective_preset = str(preset or settings.get("preset") or "paper")
-    for flag, value in (("--preset", preset), ("--method", o.method), ("--mode", o.mode)):
-        if value:
-            bridge_argv += [flag, value]
-    if o.watchdog is not None:
-        bridge_argv += ["--watchdog", repr(float(o.watchdog))]
-    elif o.lockstep:
-        # Lockstep runs on the arena's simulated clock (the robot does not move while the arena
-        # waits for a command): a late frame on a busy machine is no danger there, so the
-        # bridge's real-time watchdog gets the arena's lockstep timeout and more.
-        bridge_argv += ["--watchdog", "1.0"]
-    if o.lockstep:
-        # The frames' utimes are simulated time, not the wall clock: only a stall longer than
-        # this may count as a clock step.
-        bridge_argv += ["--time-window", "10"]
-    bridge_argv += list(o.extra_bridge_args)
+    bridge_argv = _bridge_argv(bridge, cfg, url, o, preset)
     env = dict(os.environ)
     env.setdefault("PYTHONUNBUFFERED", "1")
 
@@ -320,34 +368,8 @@ def run_hil(options: HilOptions | None = None) -> dict[str, Any]:
     try:
         say(f"hil: scenario {sc.name!r} ({cfg}), preset {effective_preset!r}, {duration:g} s, "
             f"lcm {url}, out {out}")
-        children["logger"] = Child("lcm-logger", [str(lcm_logger_path()), "-q", "-f",
-                                                  f"--lcm-url={url}", str(log_path)],
-                                   out / "logger.log", env)
-        time.sleep(0.5)  # lcm-logger has no readiness signal
-        if not children["logger"].alive():
-            raise HilError(f"lcm-logger exited: {children['logger'].tail()}")
-        children["bridge"] = Child("safetrack-bridge", bridge_argv, out / "bridge.log", env)
-        if not wait_for_message(url, channels["command"], o.ready_timeout,
-                                children["bridge"].alive):
-            b = children["bridge"]
-            raise HilError(
-                f"safetrack-bridge did not publish on {channels['command']} within "
-                f"{o.ready_timeout:g} s (exit code {b.proc.poll()}):\n{b.tail()}")
-        children["arena"] = Child("arena", arena_argv(cfg, url, o, stats_path, duration),
-                                  out / "arena.log", env)
-        arena = children["arena"]
-        deadline = time.monotonic() + duration + 60.0
-        while arena.alive():
-            if not children["bridge"].alive():
-                raise HilError(f"safetrack-bridge exited during the run "
-                               f"(code {children['bridge'].proc.poll()}):\n"
-                               f"{children['bridge'].tail()}")
-            if time.monotonic() > deadline:
-                raise HilError("the arena did not finish in time")
-            time.sleep(0.05)
-        arena.wait(1.0)
-        if arena.returncode != 0:
-            raise HilError(f"the arena failed (code {arena.returncode}):\n{arena.tail()}")
+        _run_children(children, o, cfg, url, out, log_path, stats_path, bridge_argv, duration,
+                      env, channels)
     except KeyboardInterrupt:
         interrupted = True
         say("hil: interrupted; stopping")
@@ -450,6 +472,63 @@ def bridge_params(scenario: Scenario, preset: str | None = None,
     return scenario.preset(name, m) if m else base
 
 
+def _control_summary(summary: dict[str, Any], s: lcmlog.StatusLog, stats: dict[str, Any],
+                     scenario: Scenario, late: int) -> None:
+    """The bridge's telemetry of a run with control steps: margins, failure bits, the end of
+    the run, counters, watchdog trips, latency and command extremes."""
+    from .._core import status as core_status
+
+    failure: list[str] = summary["failure"]
+    summary["worst_margin_e1"], summary["worst_margin_e2"] = lcmlog.worst_margins(s)
+    c = s.control
+    bad_bits = 0
+    for name in FAILURE_BITS_NAMES:
+        bad_bits |= int(getattr(core_status, name))
+    bad = c & ((s.controller_bits & bad_bits) != 0)
+    if np.any(bad):
+        i = int(np.flatnonzero(bad)[0])
+        bits = core_status.to_string(int(s.controller_bits[i]))
+        failure.append(f"t = {s.t[i]:.3f} s: {bits}")
+    t_end = float(s.t[c][-1])
+    period = 1.0 / float(stats.get("rate_hz", 120.0) or 120.0)
+    expected = scenario.t0 + float(stats.get("duration", 0.0))
+    if stats and t_end < min(expected, scenario.t_final) - 2.5 * period:
+        failure.append(f"the last control step is at t = {t_end:.3f} s, before "
+                       f"{min(expected, scenario.t_final):.3f} s")
+    counters = s.final_counters()
+    summary["bridge_counters"] = counters
+    # Watchdog trips while the arena ran: the counter of the last pose's command (the
+    # bridge trips once more when the stream ends, before it is stopped).
+    last = int(np.flatnonzero(c)[-1])
+    trips = int(s.counters["watchdog_trips"][last])
+    summary["watchdog_trips_during_run"] = trips
+    if trips:
+        failure.append(f"{trips} watchdog trip(s) during the run"
+                       + (f" (the loop was starved: {late} late arena ticks, up to "
+                          f"{summary['max_lateness_ms']:.0f} ms late)" if late else ""))
+    lat = s.latency_us[s.latency_us >= 0].astype(float)
+    summary["bridge_latency_us"] = latency_summary(lat)
+    summary["pose_age_us"] = latency_summary(s.pose_age_us[c].astype(float))
+    summary["status_bits"] = lcmlog.status_bit_counts(s)
+    summary["max_abs_u"] = float(np.max(np.abs(s.u[c])))
+    summary["max_abs_w"] = float(np.max(np.abs(s.w[c])))
+    summary["final_e1"] = float(s.e[c][-1, 0])
+    summary["control_steps"] = int(np.count_nonzero(c))
+
+
+def _replay_summary(summary: dict[str, Any], log: lcmlog.LcmLog, scenario: Scenario,
+                    params: Any) -> None:
+    """The logged commands against a Python Controller replayed on the logged poses."""
+    try:
+        rep = lcmlog.replay(log, scenario, params, robot_body(scenario))
+        summary["replay_max_abs_diff"] = rep.max_abs_diff
+        summary["replay_steps"] = int(rep.seq.size)
+        summary["replay_missing_commands"] = rep.missing_commands
+    except (ValueError, KeyError) as exc:
+        summary["replay_max_abs_diff"] = None
+        summary["replay_note"] = str(exc)
+
+
 def summarise(scenario: Scenario, out: Path, log_path: Path | None, stats_path: Path,
               plots: bool = True, params: Any = None) -> dict[str, Any]:
     """summary.json of a run: completed, min_clearance (per obstacle), worst_margin_e1/e2,
@@ -458,8 +537,6 @@ def summarise(scenario: Scenario, out: Path, log_path: Path | None, stats_path: 
     log and the figures; ``replay_max_abs_diff``: the largest difference between the logged
     commands and those of a Python Controller (``params``) replayed on the logged poses."""
     import json
-
-    from .._core import status as core_status
 
     stats: dict[str, Any] = {}
     if stats_path.is_file():
@@ -499,55 +576,14 @@ def summarise(scenario: Scenario, out: Path, log_path: Path | None, stats_path: 
     if s is None or not np.any(s.control):
         failure.append("no control step in the log")
     else:
-        summary["worst_margin_e1"], summary["worst_margin_e2"] = lcmlog.worst_margins(s)
-        c = s.control
-        bad_bits = 0
-        for name in FAILURE_BITS_NAMES:
-            bad_bits |= int(getattr(core_status, name))
-        bad = c & ((s.controller_bits & bad_bits) != 0)
-        if np.any(bad):
-            i = int(np.flatnonzero(bad)[0])
-            bits = core_status.to_string(int(s.controller_bits[i]))
-            failure.append(f"t = {s.t[i]:.3f} s: {bits}")
-        t_end = float(s.t[c][-1])
-        period = 1.0 / float(stats.get("rate_hz", 120.0) or 120.0)
-        expected = scenario.t0 + float(stats.get("duration", 0.0))
-        if stats and t_end < min(expected, scenario.t_final) - 2.5 * period:
-            failure.append(f"the last control step is at t = {t_end:.3f} s, before "
-                           f"{min(expected, scenario.t_final):.3f} s")
-        counters = s.final_counters()
-        summary["bridge_counters"] = counters
-        # Watchdog trips while the arena ran: the counter of the last pose's command (the
-        # bridge trips once more when the stream ends, before it is stopped).
-        last = int(np.flatnonzero(c)[-1])
-        trips = int(s.counters["watchdog_trips"][last])
-        summary["watchdog_trips_during_run"] = trips
-        if trips:
-            failure.append(f"{trips} watchdog trip(s) during the run"
-                           + (f" (the loop was starved: {late} late arena ticks, up to "
-                              f"{summary['max_lateness_ms']:.0f} ms late)" if late else ""))
-        lat = s.latency_us[s.latency_us >= 0].astype(float)
-        summary["bridge_latency_us"] = latency_summary(lat)
-        summary["pose_age_us"] = latency_summary(s.pose_age_us[c].astype(float))
-        summary["status_bits"] = lcmlog.status_bit_counts(s)
-        summary["max_abs_u"] = float(np.max(np.abs(s.u[c])))
-        summary["max_abs_w"] = float(np.max(np.abs(s.w[c])))
-        summary["final_e1"] = float(s.e[c][-1, 0])
-        summary["control_steps"] = int(np.count_nonzero(c))
+        _control_summary(summary, s, stats, scenario, late)
     if any(m is not None and m < 0 for m in summary["min_clearance"]):
         failure.append("collision: a clearance is negative")
     for key in ("worst_margin_e1", "worst_margin_e2"):
         if summary[key] is not None and summary[key] <= 0:
             failure.append(f"{key} = {summary[key]:.4f}: an error left its flexible bound")
     if params is not None and s is not None and np.any(s.control):
-        try:
-            rep = lcmlog.replay(log, scenario, params, robot_body(scenario))
-            summary["replay_max_abs_diff"] = rep.max_abs_diff
-            summary["replay_steps"] = int(rep.seq.size)
-            summary["replay_missing_commands"] = rep.missing_commands
-        except (ValueError, KeyError) as exc:
-            summary["replay_max_abs_diff"] = None
-            summary["replay_note"] = str(exc)
+        _replay_summary(summary, log, scenario, params)
     # Messages the logger missed (seq gaps): the log is then not a complete record.
     summary["log_missing"] = {
         "status": lcmlog.seq_gaps(s.seq) if s is not None else None,

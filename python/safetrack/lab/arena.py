@@ -1,9 +1,9 @@
 """Simulated robot and motion capture over LCM (``safetrack arena``).
 
-The arena stands in for the lab: it receives ``safetrack.wheel_command_t`` on the command
+The arena stands in for the lab: it receives ``safetrack_msgs.wheel_command_t`` on the command
 channel, integrates the robot's motion from the wheel speeds through the wheels' forward
-kinematics, and publishes what a motion-capture system would, ``safetrack.mocap_frame_t`` frames
-on the frame channel with the robot and the scenario's named obstacles as rigid bodies.
+kinematics, and publishes what a motion-capture system would, ``safetrack_msgs.mocap_frame_t``
+frames on the frame channel with the robot and the scenario's named obstacles as rigid bodies.
 
 Everything comes from the same scenario TOML as the bridge: the robot's start pose
 (``robot.initial_pose``), its wheels (``robot.wheels``), the obstacles (a moving one's centre is
@@ -526,4 +526,11 @@ def run_arena(scenario: str | os.PathLike[str] | Scenario,
                and p99 is not None else ""),
             file=sys.stderr,
         )
+        if stats.frames > 0 and stats.commands_received == 0:
+            print(
+                f"arena: no command arrived on {arena.command_channel!r}: is safetrack-bridge "
+                f"running on the same LCM URL ({arena.lcm_url or 'LCM default'}) with the same "
+                "channels? Check the bridge's --lcm-url / [lcm] url and [lcm.channels].",
+                file=sys.stderr,
+            )
     return stats

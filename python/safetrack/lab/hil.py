@@ -31,7 +31,7 @@ import sysconfig
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, Callable
 
 import numpy as np
 
@@ -55,6 +55,10 @@ class HilError(RuntimeError):
 
 # ---------------------------------------------------------------------------- utilities ---
 
+
+
+#: Seconds between the progress lines of a running hil (stderr; --quiet silences them).
+PROGRESS_EVERY = 5.0
 
 def udpm_url(port: int, group: str = DEFAULT_GROUP) -> str:
     """The loopback-only LCM URL of a port: ``udpm://GROUP:PORT?ttl=0``."""
@@ -285,7 +289,8 @@ def _bridge_argv(bridge: Path, cfg: Path, url: str, o: HilOptions,
 
 def _run_children(children: dict[str, Child], o: HilOptions, cfg: Path, url: str,
                   out: Path, log_path: Path, stats_path: Path, bridge_argv: list[str],
-                  duration: float, env: dict[str, str], channels: dict[str, str]) -> None:
+                  duration: float, env: dict[str, str], channels: dict[str, str],
+                  say: Callable[[str], None]) -> None:
     """Start the logger, the bridge (ready when it publishes a command) and the arena, and wait
     for the arena to end; HilError when a process fails. ``children`` collects the started
     processes for the caller to stop."""
@@ -306,7 +311,13 @@ def _run_children(children: dict[str, Child], o: HilOptions, cfg: Path, url: str
                               out / "arena.log", env)
     arena = children["arena"]
     deadline = time.monotonic() + duration + 60.0
+    started = time.monotonic()
+    next_report = started + PROGRESS_EVERY
     while arena.alive():
+        now = time.monotonic()
+        if now >= next_report:  # a line every few seconds: the run is alive
+            say(f"hil: running, {now - started:.0f} s of about {duration:g} s")
+            next_report = now + PROGRESS_EVERY
         if not children["bridge"].alive():
             raise HilError(f"safetrack-bridge exited during the run "
                            f"(code {children['bridge'].proc.poll()}):\n"
@@ -369,7 +380,7 @@ def run_hil(options: HilOptions | None = None) -> dict[str, Any]:
         say(f"hil: scenario {sc.name!r} ({cfg}), preset {effective_preset!r}, {duration:g} s, "
             f"lcm {url}, out {out}")
         _run_children(children, o, cfg, url, out, log_path, stats_path, bridge_argv, duration,
-                      env, channels)
+                      env, channels, say)
     except KeyboardInterrupt:
         interrupted = True
         say("hil: interrupted; stopping")

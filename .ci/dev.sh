@@ -213,7 +213,7 @@ test_consumer() {
 
 test_python() {
   log "Linting Python (ruff)"
-  "$VENV/bin/ruff" check python tests/python scripts
+  "$VENV/bin/ruff" check python tests/python scripts benchmarks examples docs/conf.py
   log "Running Python tests (pytest)"
   local rc=0
   "$PY" -m pytest -q tests/python || rc=$?

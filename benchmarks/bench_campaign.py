@@ -22,17 +22,17 @@ import platform
 import statistics
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-
 import safetrack as st
 from safetrack import _core
 from safetrack.campaign import CampaignConfig, load_families, run_campaign, sample_run
 from safetrack.campaign.runner import preset_params
 
 
-def _median_time(fn, n: int = 5) -> float:  # type: ignore[no-untyped-def]
+def _median_time(fn: Callable[[], object], n: int = 5) -> float:
     ts = []
     for _ in range(n):
         t = time.perf_counter()
@@ -164,8 +164,9 @@ def bench_dask(n: int, tasks: int, mean_run: float) -> None:
     print(f"[dask] {n} runs of static, 2 workers: dask {w:.2f} s vs local {l2:.2f} s "
           f"(cluster start included: {w - l2:+.2f} s)")
     rate = 100 / mean_run
-    print(f"[dask] 100 workers at {1000 * mean_run:.0f} ms per run (measured above) need {rate:.0f} tasks/s "
-          f"from the scheduler; at {1000 * per:.2f} ms per task it serves ~{1 / per:.0f}/s: "
+    print(f"[dask] 100 workers at {1000 * mean_run:.0f} ms per run (measured above) need "
+          f"{rate:.0f} tasks/s from the scheduler; at {1000 * per:.2f} ms per task it serves "
+          f"~{1 / per:.0f}/s: "
           f"{'enough' if 1 / per >= rate else 'the scheduler limits'}; per-run overhead "
           f"{100 * per / mean_run:.1f} % of a run")
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-
 import safetrack as st
 
 params = st.ControllerParams(  # the paper's section A values, then the robust preset:

@@ -218,3 +218,4 @@ def test_arena_without_a_bridge_says_what_to_check() -> None:
     )
     assert "no command arrived on 'WHEEL_COMMAND'" in proc.stderr, proc.stderr
     assert url in proc.stderr
+    assert proc.returncode == 1  # the robot was never controlled: a failed run

@@ -148,7 +148,10 @@ def cmd_arena(args: argparse.Namespace) -> int:
         command_channel=args.command_channel, truth_channel=args.truth_channel,
         stats_path=args.stats, quiet=args.quiet,
     )
-    run_arena(sc, opts)  # a SIGINT / SIGTERM ends the run cleanly: stats.completed = False
+    stats = run_arena(sc, opts)  # a SIGINT / SIGTERM ends the run cleanly: completed = False
+    if stats.frames > 0 and stats.commands_received == 0:
+        # The robot was never controlled: a failed run (the reason was printed last).
+        return 1
     return 0
 
 

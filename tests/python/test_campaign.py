@@ -287,6 +287,26 @@ def test_resume_skips_finished_runs(family_files: list[str], tmp_path: Path) -> 
     assert again.summary == fresh.summary
 
 
+def test_resume_refuses_runs_made_with_another_definition(family_files: list[str],
+                                                         tmp_path: Path) -> None:
+    """A changed family file (or preset) must not be resumed into the old results."""
+    src = Path(family_files[0])
+    fam = tmp_path / src.name
+    fam.write_text(src.read_text(encoding="utf-8"), encoding="utf-8")
+    out = tmp_path / "stale"
+    run_campaign(_cfg([str(fam)], out, runs=1))
+    assert run_campaign(_cfg([str(fam)], out, runs=1)).skipped == 3  # unchanged: resumed
+    text = src.read_text(encoding="utf-8")
+    assert "duration = [25.0, 30.0]" in text
+    fam.write_text(text.replace("duration = [25.0, 30.0]", "duration = [26.0, 30.0]"),
+                   encoding="utf-8")
+    with pytest.raises(CampaignError, match="another family definition"):
+        run_campaign(_cfg([str(fam)], out, runs=1))
+    # The same definition again: resumes as before.
+    fam.write_text(text, encoding="utf-8")
+    assert run_campaign(_cfg([str(fam)], out, runs=1)).skipped == 3
+
+
 def test_ctrl_c_keeps_finished_runs(family_files: list[str], tmp_path: Path,
                                     monkeypatch: pytest.MonkeyPatch) -> None:
     real = runner_mod.execute

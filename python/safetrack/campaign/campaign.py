@@ -16,6 +16,7 @@ interrupted campaign resumes; Ctrl-C saves the finished runs first.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -182,6 +183,19 @@ def _records(df: Any) -> list[dict[str, Any]]:
 # ---------------------------------------------------------------------------- run -------
 
 
+def task_fingerprint(task: RunTask) -> str:
+    """What a finished run depends on besides its seed: the family's tables, the preset's
+    parameters (with the sweep value) and the package version (sha256, 16 hex digits)."""
+    from .. import __version__
+    from ..jsonio import params_to_json
+
+    params = preset_params(task.family.scale, task.preset, task.sweep)
+    doc = {"tables": task.family.tables, "params": params_to_json(params),
+           "sweep": list(task.sweep) if task.sweep else None, "version": __version__}
+    text = json.dumps(doc, sort_keys=True, default=repr)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
+
+
 def run_campaign(cfg: CampaignConfig) -> CampaignResult:
     """Run (or resume) a campaign; KeyboardInterrupt after saving the finished runs."""
     t_start = time.monotonic()
@@ -197,6 +211,13 @@ def run_campaign(cfg: CampaignConfig) -> CampaignResult:
     rows: dict[tuple[str, str], dict[str, Any]] = {
         (r["preset"], r["id"]): r for r in _records(existing)} if len(existing) else {}
     tasks = build_tasks(cfg, families)
+    prints = {(t.preset, t.run_id): task_fingerprint(t) for t in tasks}
+    stale = [k for k, fp in prints.items() if k in rows and rows[k].get("fingerprint") != fp]
+    if stale:
+        raise CampaignError(
+            f"--out {out}: {len(stale)} finished run(s) there, e.g. {stale[0][1]!r}, were made "
+            "with another family definition, preset, sweep or safetrack version; resuming "
+            "would mix them in: give a new --out (or delete runs.parquet)")
     todo = [t for t in tasks if (t.preset, t.run_id) not in rows]
     skipped = len(tasks) - len(todo)
 
@@ -204,6 +225,7 @@ def run_campaign(cfg: CampaignConfig) -> CampaignResult:
     last_save = [time.monotonic()]
 
     def sink(row: dict[str, Any]) -> None:
+        row["fingerprint"] = prints[(row["preset"], row["id"])]
         rows[(row["preset"], row["id"])] = row
         if time.monotonic() - last_save[0] > _SAVE_EVERY_S:
             write_runs(path, list(rows.values()))
@@ -368,10 +390,7 @@ def summary_markdown(df: Any, summary: dict[str, Any], order: Sequence[str],
 def write_figures(df: Any, order: Sequence[str], worst: Sequence[str],
                   families: Sequence[tuple[str, Family]], cfg: CampaignConfig,
                   out: Path) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from ..plotting._figure import new_figure
 
     files: list[Path] = []
     labels = list(order)
@@ -385,7 +404,7 @@ def write_figures(df: Any, order: Sequence[str], worst: Sequence[str],
             out_.append(a if a.size else np.array([np.nan]))
         return out_
 
-    fig, ax = plt.subplots(figsize=(8, h))
+    fig, ax = new_figure(figsize=(8, h))
     _hbox(ax, data("clearance_min"), labels)
     ax.axvline(0.0, color="r", lw=1)
     ax.set_xlabel("min clearance to the safe radius over the run [m] (true pose)")
@@ -393,9 +412,8 @@ def write_figures(df: Any, order: Sequence[str], worst: Sequence[str],
     fig.tight_layout()
     files.append(out / "clearance.png")
     fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(8, h))
+    fig, ax = new_figure(figsize=(8, h))
     left = np.zeros(len(labels))
     kinds = [k for k in FAILURE_KINDS if (df["failure_kind"] == k).any()]
     for kind in kinds:
@@ -412,9 +430,8 @@ def write_figures(df: Any, order: Sequence[str], worst: Sequence[str],
     fig.tight_layout()
     files.append(out / "failures.png")
     fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
 
-    fig, axs = plt.subplots(1, 2, figsize=(11, h), sharey=True)
+    fig, axs = new_figure(1, 2, figsize=(11, h), sharey=True)
     _hbox(axs[0], data("mean_e1"), labels)
     axs[0].set_xlabel("mean |e1| after 20 s [m]")
     _hbox(axs[1], data("lag_per_obstacle"), labels)
@@ -423,11 +440,10 @@ def write_figures(df: Any, order: Sequence[str], worst: Sequence[str],
     fig.tight_layout()
     files.append(out / "tracking.png")
     fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
 
     if worst:
         fam_of = {fam.label: fam for _a, fam in families}
-        fig, axs = plt.subplots(2, 3, figsize=(14, 8.5))
+        fig, axs = new_figure(2, 3, figsize=(14, 8.5))
         for ax, rid in zip(axs.flat, worst):
             task = task_for(rid, fam_of, cfg)
             plot_run(ax, task)
@@ -437,7 +453,6 @@ def write_figures(df: Any, order: Sequence[str], worst: Sequence[str],
         fig.tight_layout()
         files.append(out / "worst_runs.png")
         fig.savefig(files[-1], dpi=100)
-        plt.close(fig)
     return files
 
 
@@ -529,16 +544,12 @@ def rerun(cfg: CampaignConfig, run_id: str) -> tuple[dict[str, Any], list[str], 
             for k in range(0, len(arrays[0]), step):
                 wr.writerow([repr(float(a[k])) for a in arrays] + [int(st[k])])
     if cfg.figures:
-        import matplotlib
+        from ..plotting._figure import new_figure
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        fig, ax = plt.subplots(figsize=(7, 6))
+        fig, ax = new_figure(figsize=(7, 6))
         plot_run(ax, task)
         fig.tight_layout()
         fig.savefig(out / "trajectory.png", dpi=110)
-        plt.close(fig)
     diffs: list[str] = []
     stored = read_runs(Path(cfg.out) / "runs.parquet")
     if len(stored):

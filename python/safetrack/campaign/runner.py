@@ -177,7 +177,9 @@ def _local(tasks: Sequence[RunTask], workers: int) -> Iterator[dict[str, Any]]:
     import concurrent.futures as cf
     import multiprocessing as mp
 
-    ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+    # forkserver: the parent already runs threads (tqdm's monitor, pyarrow's pools on resume),
+    # and forking a multi-threaded process can deadlock; the server forks from a clean process.
+    ctx = mp.get_context("forkserver" if sys.platform.startswith("linux") else "spawn")
     ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
     try:
         futures = [ex.submit(execute, t) for t in tasks]
@@ -213,7 +215,11 @@ def _dask(tasks: Sequence[RunTask], workers: int,
     else:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                dashboard_address=None)
-        client = Client(cluster)
+        try:
+            client = Client(cluster)
+        except BaseException:
+            cluster.close()  # no cluster left behind when the client cannot connect
+            raise
     try:
         futures = client.map(execute, list(tasks), pure=False)
         try:

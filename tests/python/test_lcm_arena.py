@@ -83,7 +83,8 @@ class Lab:
             self.proc.kill()
             pytest.fail("the arena did not finish")
         out = self.proc.stdout.read().decode() if self.proc.stdout else ""
-        assert self.proc.returncode == 0, out
+        # The arena exits 1 when the robot was never controlled (no command answered a frame).
+        assert self.proc.returncode == (0 if self.speeds is not None else 1), out
         return dict(json.loads(self.stats_path.read_text()))
 
 

@@ -20,6 +20,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Callable
 
+from ..scenarios import METHOD_NAMES
+
 
 def _number(name: str, low: float = 0.0, low_open: bool = False, high: float = math.inf,
             high_open: bool = False) -> Callable[[str], float]:
@@ -103,7 +105,7 @@ def register(subparsers: Any) -> None:
     hil.add_argument("--preset", default=None,
                      help="bridge controller preset (default: [lcm].preset, else robust when "
                           "the scenario has it, else paper)")
-    hil.add_argument("--method", default=None, choices=("proposed", "inflexible", "no_filter"),
+    hil.add_argument("--method", default=None, choices=METHOD_NAMES,
                      help="bridge controller method")
     hil.add_argument("--mode", default=None, choices=("on_pose", "fixed_rate"),
                      help="bridge step mode (default: the scenario's [lcm].mode)")
@@ -148,7 +150,10 @@ def cmd_arena(args: argparse.Namespace) -> int:
         command_channel=args.command_channel, truth_channel=args.truth_channel,
         stats_path=args.stats, quiet=args.quiet,
     )
-    run_arena(sc, opts)  # a SIGINT / SIGTERM ends the run cleanly: stats.completed = False
+    stats = run_arena(sc, opts)  # a SIGINT / SIGTERM ends the run cleanly: completed = False
+    if stats.frames > 0 and stats.commands_received == 0:
+        # The robot was never controlled: a failed run (the reason was printed last).
+        return 1
     return 0
 
 

@@ -22,6 +22,7 @@ from .. import _core
 from ..campaign import cli as campaign_cli
 from ..jsonio import params_to_json
 from ..metrics import json_float, run_metrics
+from ..metrics import write_timeseries_csv as write_csv_rows
 from ..scenarios import (
     DEFAULT_PRESET,
     METHOD_NAMES,
@@ -153,16 +154,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-# --------------------------------------------------------------------------- serialisation ---
-
-
-#: Scalar columns of the CSV, in order; h_<k> per obstacle follow.
-CSV_COLUMNS: tuple[str, ...] = (
-    "t", "x", "y", "phi", "u", "w", "e1", "e2",
-    "e1_upper", "e1_lower", "e2_upper", "e2_lower",
-    "e1_upper_inflexible", "e1_lower_inflexible", "e2_upper_inflexible", "e2_lower_inflexible",
-    "eta_1r", "eta_1l", "eta_2r", "eta_2l",
-)  # fmt: skip
+# ------------------------------------------------------------------------------- CSV ---
 
 
 def write_timeseries_csv(result: Any, path: Path, every: int) -> int:
@@ -171,14 +163,7 @@ def write_timeseries_csv(result: Any, path: Path, every: int) -> int:
     rows = np.arange(0, n, every)
     if n and rows[-1] != n - 1:
         rows = np.append(rows, n - 1)
-    cols = [np.asarray(getattr(result, c), dtype=float)[rows] for c in CSV_COLUMNS]
-    n_obs = int(result.n_obstacles)
-    h = np.asarray(result.h, dtype=float).reshape(n, n_obs) if n_obs else np.empty((n, 0))
-    cols += [h[rows, k] for k in range(n_obs)]
-    header = ",".join(list(CSV_COLUMNS) + [f"h_{k + 1}" for k in range(n_obs)])
-    table = np.column_stack(cols) if cols else np.empty((0, 0))
-    np.savetxt(path, table, delimiter=",", header=header, comments="", fmt="%.10g")
-    return int(rows.size)
+    return write_csv_rows(result, path, rows)
 
 
 # --------------------------------------------------------------------------------- output ---

@@ -138,10 +138,20 @@ class Controller {
     for (int i = 0; i < 2; ++i) {
       const double s = initial_sign(e[i]);
       const InflexibleBounds b = inflexible_bounds(*pp[i], s, 0.0);
-      if (!(e[i] > -b.e_l && e[i] < b.e_r))
+      if (!(e[i] > -b.e_l && e[i] < b.e_r)) {
+        // Say what to change: the rho_0 interval that admits this start.
+        const std::string field = "perf_" + std::to_string(i + 1);
+        double lo = 0.0, hi = 0.0;
+        const std::string hint =
+            admissible_rho_0(*pp[i], e[i], lo, hi)
+                ? "; " + field + ".rho_0 = " + detail::fmt(pp[i]->rho_0) +
+                      " does not admit it, rho_0 in (" + detail::fmt(lo) + ", " +
+                      detail::fmt(hi) + ") does (Python: safetrack.fit_initial_funnels)"
+                : "; no " + field + ".rho_0 admits it: raise the far side's delta above 0";
         throw std::invalid_argument("initial e" + std::to_string(i + 1) + " = " + detail::fmt(e[i]) +
                                     " is outside its funnel (" + detail::fmt(-b.e_l) + ", " +
-                                    detail::fmt(b.e_r) + ") at t0");
+                                    detail::fmt(b.e_r) + ") at t0" + hint);
+      }
       sign_[i] = s;
     }
     ResetReport rep;

@@ -5,7 +5,9 @@
 //!   e_ir = (delta_ir + s_i) rho_i - rho_iinf s_i,  e_il = (delta_il - s_i) rho_i + rho_iinf s_i
 //! with s_i = sign(e_i(t0)); the constraint is -e_il < e_i < e_ir.
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace safetrack {
 
@@ -30,6 +32,20 @@ struct InflexibleBounds {
 
 //! Sign of an initial error for eq. (3). Documented choice: sign(0) = +1 (the band for s = +1).
 inline double initial_sign(double e0) { return e0 < 0.0 ? -1.0 : 1.0; }
+
+//! The open interval (lo, hi) of rho_0 whose band at t0 contains the initial error e0 (eq. 3 at
+//! t = t0; docs/derivations.md, "Performance functions"): with a = |e0| and the near / far
+//! sides' deltas (delta_r / delta_l for e0 >= 0, swapped otherwise),
+//!   max((a + rho_inf) / (1 + delta_near), rho_inf) < rho_0 < (a + rho_inf) / (1 - delta_far)
+//! (hi = inf when delta_far = 1). False when the interval is empty.
+inline bool admissible_rho_0(const PerformanceParams& p, double e0, double& lo, double& hi) {
+  const double a = std::abs(e0);
+  const bool pos = !(e0 < 0.0);  // sign(0) = +1
+  const double near = pos ? p.delta_r : p.delta_l, far = pos ? p.delta_l : p.delta_r;
+  lo = std::max((a + p.rho_inf) / (1.0 + near), p.rho_inf);
+  hi = far < 1.0 ? (a + p.rho_inf) / (1.0 - far) : std::numeric_limits<double>::infinity();
+  return lo < hi;
+}
 
 //! rho_i(t) of eq. (3); elapsed = t - t0 [s].
 inline double performance_rho(const PerformanceParams& p, double elapsed) {

@@ -81,3 +81,17 @@ def test_errors_name_the_problem() -> None:
         admissible_rho_0(perf, 0.0)
     with pytest.raises(ValueError, match="pose must have shape"):
         initial_errors(np.zeros(2), np.zeros(2))
+
+
+def test_reset_error_says_which_rho_0_admits_the_start() -> None:
+    import re
+
+    base = st.load_scenario("paper").preset("robust")
+    pose, pd = np.array([0.5, 0.0, math.pi]), np.zeros(2)  # e1 = 0.5 m: refused
+    with pytest.raises(ValueError, match="initial e1 = 0.5 is outside its funnel") as exc:
+        st.Controller(base).reset(0.0, pose, pd, np.zeros(2), [])
+    m = re.search(r"admit it, rho_0 in \(([^,]+), ([^)]+)\) does", str(exc.value))
+    assert m is not None, str(exc.value)
+    lo, hi = admissible_rho_0(base.perf_1, 0.5)
+    assert float(m.group(1)) == pytest.approx(lo, rel=1e-9)
+    assert float(m.group(2)) == pytest.approx(hi, rel=1e-9)

@@ -344,6 +344,6 @@ def test_plot_log_on_a_file_that_is_not_a_log(tmp_path: Path,
     bogus = tmp_path / "notes.txt"
     bogus.write_text("this is not an LCM log\n" * 50)
     assert main(["plot-log", str(bogus), "--out", str(tmp_path / "plots")]) == 2
-    err = capsys.readouterr().err
-    assert err.startswith("error: ") and "not an LCM log" in err
+    last = capsys.readouterr().err.rstrip().splitlines()[-1]  # the reason is the last line
+    assert last.startswith("error: ") and "not an LCM log" in last
     assert not (tmp_path / "plots").exists()

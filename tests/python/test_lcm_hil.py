@@ -156,6 +156,7 @@ def plot_log(log: Path, out: Path, *args: str) -> dict[str, Any]:
     r = subprocess.run([sys.executable, "-m", "safetrack.cli.lab", "plot-log", str(log),
                         "--out", str(out), *args], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
+    assert "plot-log: reading" in r.stderr and "events read; drawing" in r.stderr  # feedback
     for name in FIGURES:
         assert (out / name).stat().st_size > 1000, name
     return dict(json.loads((out / "log_summary.json").read_text()))

@@ -199,6 +199,7 @@ def cmd_plot_log(args: argparse.Namespace) -> int:
         channels[role] = name
     sc = load_scenario(args.scenario) if args.scenario else None
     robot = args.robot or (robot_body(sc) if sc is not None else None)
+    print(f"plot-log: reading {args.log} ...", file=sys.stderr, flush=True)
     try:
         log = lcmlog.read_log(args.log, channels)
     except (OSError, ValueError) as exc:
@@ -206,6 +207,8 @@ def cmd_plot_log(args: argparse.Namespace) -> int:
     if log.events == 0:
         raise ValueError(f"{args.log}: not an LCM log, or an empty one (0 events read)")
     out = args.out if args.out is not None else args.log.with_name(args.log.stem + "-plots")
+    print(f"plot-log: {log.events} events read; drawing the figures into {out} ...",
+          file=sys.stderr, flush=True)
     figures = plot_log(log, out, sc, robot)
     summary = lcmlog.log_summary(log)
     summary["figures"] = [str(f) for f in figures]

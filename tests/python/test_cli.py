@@ -347,3 +347,13 @@ def test_plot_log_on_a_file_that_is_not_a_log(tmp_path: Path,
     last = capsys.readouterr().err.rstrip().splitlines()[-1]  # the reason is the last line
     assert last.startswith("error: ") and "not an LCM log" in last
     assert not (tmp_path / "plots").exists()
+
+
+def test_lab_commands_report_bad_paths_in_one_line(tmp_path: Path) -> None:
+    """``python -m safetrack.cli.lab`` shares the error handling of ``safetrack``."""
+    proc = subprocess.run([sys.executable, "-m", "safetrack.cli.lab", "plot-log",
+                           str(tmp_path / "missing.lcm")],
+                          capture_output=True, text=True, check=False)
+    assert proc.returncode == 2, proc.stderr
+    last = proc.stderr.rstrip().splitlines()[-1]
+    assert last.startswith("error: ") and "Traceback" not in proc.stderr

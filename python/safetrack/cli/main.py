@@ -27,7 +27,6 @@ from ..scenarios import (
     DEFAULT_PRESET,
     METHOD_NAMES,
     Scenario,
-    ScenarioError,
     closest_approaches,
     get_scenario,
     list_scenarios,
@@ -35,6 +34,7 @@ from ..scenarios import (
     scenario_path,
 )
 from . import lab
+from .errors import run_command
 
 #: A control period above this gets a warning: the guarantees assume a fast sampled loop.
 DT_WARN = 0.05
@@ -325,22 +325,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return code if isinstance(code, int) else (0 if code is None else 2)
     commands = {"simulate": cmd_simulate, "reproduce": cmd_reproduce,
                 "scenario-path": cmd_scenario_path, **lab.COMMANDS, **campaign_cli.COMMANDS}
-    try:
-        return commands[args.command](args)
-    except (ValueError, ScenarioError) as exc:  # bad arguments, files or parameters
-        print(f"error: {_one_line(exc)}", file=sys.stderr)
-        return 2
-    except OSError as exc:  # a path that cannot be read or written
-        where = f" {exc.filename}" if exc.filename else ""
-        print(f"error:{where}: {exc.strerror or exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("error: interrupted", file=sys.stderr)
-        return 130
-
-
-def _one_line(exc: BaseException) -> str:
-    return " ".join(str(exc).split())
+    return run_command(commands[args.command], args)
 
 
 if __name__ == "__main__":

@@ -123,6 +123,12 @@ class Bridge:
     def commands_for(self, utime: int) -> list[Any]:
         return [c for _, c in self.commands if int(c.utime) == utime]
 
+    def control_commands_for(self, utime: int) -> list[Any]:
+        """The control (non-zero) commands computed from the pose stamped ``utime``: a loaded
+        machine may add a watchdog zero command carrying the last accepted utime."""
+        return [c for c in self.commands_for(utime)
+                if not bridge_bits(c.status) & lcmlog.BRIDGE_ZERO_COMMAND]
+
     def control_commands(self) -> list[Any]:
         return [c for _, c in self.commands
                 if not bridge_bits(c.status) & lcmlog.BRIDGE_ZERO_COMMAND]
@@ -216,7 +222,7 @@ def test_non_finite_or_invalid_pose_is_rejected(bridge: Callable[..., Bridge], b
     assert st.poses_rejected == 1
     assert st.out_of_order == 0 and st.watchdog_trips == 0
     assert b.commands_for(u_bad) == []  # ignored: no command from it
-    assert all(len(b.commands_for(u)) == 1 for u in after)  # and control goes on
+    assert all(len(b.control_commands_for(u)) == 1 for u in after)  # and control goes on
     assert len(b.control_commands()) == 20
     assert_all_finite(b)
 
@@ -254,7 +260,7 @@ def test_out_of_order_and_duplicate_utime(bridge: Callable[..., Bridge]) -> None
     # carrying the last accepted utime).
     assert len([c for c in b.commands_for(u_dup)
                 if not bridge_bits(c.status) & lcmlog.BRIDGE_ZERO_COMMAND]) == 1
-    assert all(len(b.commands_for(u)) == 1 for u in after)
+    assert all(len(b.control_commands_for(u)) == 1 for u in after)
     assert len(b.control_commands()) == 15
     assert_all_finite(b)
 
@@ -277,7 +283,7 @@ def test_malformed_packets_are_counted(bridge: Callable[..., Bridge]) -> None:
     assert st.decode_errors == len(bad)
     assert st.poses_received == 10 and st.poses_rejected == 0
     assert len(b.control_commands()) == 10
-    assert all(len(b.commands_for(u)) == 1 for u in after)
+    assert all(len(b.control_commands_for(u)) == 1 for u in after)
     assert b.proc.poll() is None
     assert_all_finite(b)
 

@@ -250,8 +250,9 @@ void read_field(const Reader& rd, const toml::node& v, const std::string& kp,
                 safetrack::PerformanceParams& out, const safetrack::Interval&) {
   const toml::table& pt = rd.table(v, kp);
   rd.keys(pt, kp, field_names(safetrack::kPerformanceParamFields));
-  for (auto&& [fk, fv] : pt) {
-    const std::string f(fk.str());
+  for (auto&& entry : pt) {  // no structured binding: clang 14 cannot capture one in a lambda
+    const std::string f(entry.first.str());
+    const toml::node& fv = entry.second;
     safetrack::for_each_field(safetrack::kPerformanceParamFields, [&](const auto& pf) {
       if (f == pf.name) out.*(pf.member) = rd.number(fv, kp + "." + f);
     });
@@ -266,8 +267,9 @@ void read_field(const Reader& rd, const toml::node& v, const std::string& kp, E&
 void apply_controller(const Reader& rd, const toml::table& t, const std::string& path,
                       safetrack::ControllerParams& p) {
   rd.keys(t, path, field_names(safetrack::kControllerParamFields));
-  for (auto&& [k, v] : t) {
-    const std::string key(k.str());
+  for (auto&& entry : t) {  // no structured binding: clang 14 cannot capture one in a lambda
+    const std::string key(entry.first.str());
+    const toml::node& v = entry.second;
     safetrack::for_each_field(safetrack::kControllerParamFields, [&](const auto& f) {
       if (key == f.name) read_field(rd, v, path + "." + key, p.*(f.member), f.range);
     });

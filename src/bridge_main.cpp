@@ -350,9 +350,7 @@ int main(int argc, char** argv) {
                  "\"%s\", %zu obstacle(s) (%zu tracked), watchdog %.3f s; lcm \"%s\"; in: %s; out: %s, %s\n",
                  SAFETRACK_VERSION_STRING, config.scenario_name.c_str(), config.source.c_str(),
                  config.preset.c_str(),
-                 config.params.method == safetrack::Method::proposed     ? "proposed"
-                 : config.params.method == safetrack::Method::inflexible ? "inflexible"
-                                                                         : "no_filter",
+                 safetrack::enum_name(config.params.method),
                  sb::name(config.mode),
                  config.mode == sb::Mode::fixed_rate ? (" at " + std::to_string(config.rate_hz) + " Hz").c_str() : "",
                  config.robot_body.c_str(), config.obstacles.size(), config.tracked_count(),

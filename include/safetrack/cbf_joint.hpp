@@ -12,7 +12,13 @@
 //!   a_w = -beta_o s2                     [m^2]      (the A_o of the one-variable row, cbf.hpp)
 //!   b   = 2 D.p_o' - beta_o s2 nu_o + alpha h_o   [m^2/s]
 //! For a fixed u this is the row of cbf.hpp: A_o = a_w, b_o = b - a_u u.
+//!
+//! The asymmetric heading term of the `safe` law (docs/safe_law.md#asym-row), g = (1 + c)^2 / 4:
+//!   h_o  = d^2 - beta g(theta) - r^2 - h_off          (beta, r, h_off given by the caller)
+//!   a_u = 2 d c - beta (1 + c) s^2 / (2 d),  a_w = -beta (1 + c) s / 2,
+//!   b   = 2 D.p_o' - beta (1 + c) s nu_o / 2 + alpha h_o
 
+#include <algorithm>
 #include <cmath>
 
 #include "safetrack/obstacle.hpp"
@@ -56,7 +62,72 @@ inline JointCbfRow cbf_joint_row_impl(double x, double y, double cphi, double sp
   r.b = 2.0 * (dx * vx + dy * vy) - o.beta * s2 * r.nu_o + alpha_gain * r.h;
   return r;
 }
+
+//! The asymmetric row (file comment): heading term beta g(theta), g = (1 + cos theta)^2 / 4, safe
+//! radius `r_safe` [m] and a constant offset `h_off` [m^2] subtracted from h (the measurement-
+//! robust margin, docs/safe_law.md#robust-cbf). beta, r_safe, h_off are not read from o.
+inline JointCbfRow cbf_asym_row_impl(double x, double y, double cphi, double sphi,
+                                     const Obstacle& o, double alpha_gain, double beta,
+                                     double r_safe, double h_off) noexcept {
+  JointCbfRow r;
+  const double dx = o.position.x() - x, dy = o.position.y() - y;  // D = p_o - p
+  const double d2 = dx * dx + dy * dy;
+  const double d = std::sqrt(d2);
+  r.distance = d;
+  const double vx = o.velocity.x(), vy = o.velocity.y();  // p_o'
+  double c = 1.0, s = 0.0, s_over_d = 0.0;  // phi_o := phi when d = 0 (no bearing)
+  if (d2 > 0.0) {
+    r.nu_o = (dx * vy - dy * vx) / d2;
+    const double inv = 1.0 / d;
+    c = (cphi * dx + sphi * dy) * inv;
+    s = (sphi * dx - cphi * dy) * inv;
+    s_over_d = s * inv;
+  }
+  const double opc = 1.0 + c;
+  r.h = d2 - 0.25 * beta * opc * opc - r_safe * r_safe - h_off;
+  r.a_u = 2.0 * c * d - 0.5 * beta * opc * s * s_over_d;
+  r.a_w = -0.5 * beta * opc * s;
+  r.b = 2.0 * (dx * vx + dy * vy) - 0.5 * beta * opc * s * r.nu_o + alpha_gain * r.h;
+  return r;
+}
 }  // namespace detail
+
+//! The asymmetric joint row of obstacle o (detail::cbf_asym_row_impl) for the robot at `pose`.
+inline JointCbfRow cbf_asym_row(const Pose& pose, const Obstacle& o, double alpha_gain,
+                                double beta, double r_safe, double h_off = 0.0) noexcept {
+  return detail::cbf_asym_row_impl(pose.x, pose.y, std::cos(pose.phi), std::sin(pose.phi), o,
+                                   alpha_gain, beta, r_safe, h_off);
+}
+
+//! The measurement-robust CBF of the safe law (docs/safe_law.md#robust-cbf): with the measured
+//! pose within eps_p [m] and eps_phi [rad] of the true one, enforcing
+//!   h~ = d^^2 - beta~ g(theta^) - r~^2 - h_off,   r~ = r + eps_p,  beta~ = beta / (1 - eps_p / r),
+//!   h_off = beta~ kMaxGSlope (eps_phi + asin(eps_p / r))
+//! on the measured pose keeps h = d^2 - beta g(theta) - r^2 >= 0 on the true one. eps_p is capped
+//! at r / 2 (the claim needs eps_p < r).
+struct RobustCbf {
+  double beta = 0.0;   //!< beta~ [m^2]
+  double r = 0.0;      //!< r~ [m]
+  double h_off = 0.0;  //!< h_off [m^2]
+  double eps_p = 0.0;  //!< the eps_p used (after the cap) [m]
+};
+
+//! max over theta of |g'(theta)| = (1 + c) |s| / 2 = 3 sqrt(3) / 8 (at theta = pi / 3).
+inline constexpr double kMaxGSlope = 0.649519052838329;
+
+inline RobustCbf robust_cbf(double beta, double r, double eps_p, double eps_phi) noexcept {
+  RobustCbf m;
+  if (!(r > 0.0)) {
+    m.beta = beta;
+    m.r = r;
+    return m;
+  }
+  m.eps_p = std::clamp(eps_p, 0.0, 0.5 * r);
+  m.r = r + m.eps_p;
+  m.beta = beta / (1.0 - m.eps_p / r);
+  m.h_off = m.beta * kMaxGSlope * (std::max(eps_phi, 0.0) + std::asin(m.eps_p / r));
+  return m;
+}
 
 //! The joint row of obstacle o (its centre and velocity at the current time) for the robot at
 //! `pose`; class-K function alpha(h) = alpha_gain h [1/s].

@@ -20,9 +20,11 @@
 
 #include "safetrack/auxiliary_system.hpp"
 #include "safetrack/cbf.hpp"
+#include "safetrack/cbf_joint.hpp"
 #include "safetrack/filter.hpp"
 #include "safetrack/flexible_bounds.hpp"
 #include "safetrack/guidance.hpp"
+#include "safetrack/joint_filter.hpp"
 #include "safetrack/obstacle.hpp"
 #include "safetrack/params.hpp"
 #include "safetrack/performance_function.hpp"
@@ -50,6 +52,15 @@ struct ErrorSignals {
   double ebar_r = 0.0, ebar_l = 0.0;    //!< flexible bounds (4): band (-ebar_l, ebar_r)
   double tau_r = 0.0, tau_l = 0.0;      //!< inputs of eq. (7)
   double gain_r = 0.0, gain_l = 0.0;    //!< c_r = -Lam/Lam_r, c_l = Lam/Lam_l
+  //! Safe law: the absorber inputs of eq. (7), sigma_r = max(0, Delta), sigma_l = max(0, -Delta)
+  //! with Delta = e'(applied) - e'(ideal) (docs/safe_law.md#design-absorber); 0 otherwise.
+  double sigma_r = 0.0, sigma_l = 0.0;
+  //! Safe law: zeta of the nominal value (e1_n for e1, 0 for e2), q clipped to +-0.95, tracked by
+  //! the guidance law instead of 0 (docs/safe_law.md#design-absorber); 0 otherwise.
+  double zeta_ref = 0.0;
+  //! Safe law, e1: the feedforward zeta_ref' = Lam_r(e_n) ebar_r' + Lam_l(e_n) ebar_l' (eta'
+  //! without sigma; 0 while q(e_n) is clipped); 0 for e2 and the other methods.
+  double zeta_ref_dot = 0.0;
   Transformed transform;                //!< zeta, q, Lambdas (6)
 };
 
@@ -103,11 +114,27 @@ class Controller {
   explicit Controller(const ControllerParams& params)
       : params_((validate(params), params)),
         filter_(params.max_obstacles),
-        diag_(params.max_obstacles) {}
+        joint_(joint_config(params)),
+        diag_(params.max_obstacles),
+        ju_(params.max_obstacles),
+        jw_(params.max_obstacles),
+        jb_(params.max_obstacles),
+        ou_(params.max_obstacles),
+        ow_(params.max_obstacles),
+        ob_(params.max_obstacles),
+        order_(params.max_obstacles),
+        jstate_(params.max_obstacles),
+        ostate_(params.max_obstacles) {
+    perf_[0] = params_.perf_1;
+    perf_[1] = params_.perf_2;
+  }
 
   const ControllerParams& params() const { return params_; }
   const Diagnostics& diagnostics() const { return diag_; }
   bool is_reset() const { return reset_; }
+  //! The performance functions in use: the parameters' perf_1, perf_2, or for the safe law the
+  //! ones built by the last reset() (docs/safe_law.md#design-reset).
+  const PerformanceParams& performance(int i) const { return perf_[i == 0 ? 0 : 1]; }
   double t0() const { return t0_; }
   //! eta in the order (1r, 1l, 2r, 2l).
   std::array<double, 4> eta() const { return eta_; }
@@ -134,11 +161,19 @@ class Controller {
                                   " m is below e1_min = " + detail::fmt(params_.e1_min) +
                                   " m: phi_d is undefined");
     const double e[2] = {te.e1, te.e2};
-    const PerformanceParams* pp[2] = {&params_.perf_1, &params_.perf_2};
+    const bool safe = params_.method == Method::safe;
+    std::array<double, 4> eta0{0.0, 0.0, 0.0, 0.0};
+    if (safe) {
+      build_funnels(e, ref, eta0);
+    } else {
+      perf_[0] = params_.perf_1;
+      perf_[1] = params_.perf_2;
+    }
+    const PerformanceParams* pp[2] = {&perf_[0], &perf_[1]};
     for (int i = 0; i < 2; ++i) {
       const double s = initial_sign(e[i]);
       const InflexibleBounds b = inflexible_bounds(*pp[i], s, 0.0);
-      if (!(e[i] > -b.e_l && e[i] < b.e_r)) {
+      if (!(e[i] > -b.e_l - eta0[2 * i + 1] && e[i] < b.e_r + eta0[2 * i])) {
         // Say what to change: the rho_0 interval that admits this start.
         const std::string field = "perf_" + std::to_string(i + 1);
         double lo = 0.0, hi = 0.0;
@@ -160,15 +195,22 @@ class Controller {
     for (std::size_t k = 0; k < obstacles.size; ++k) {
       const std::string why = obstacle_error(obstacles[k]);
       if (!why.empty()) throw std::invalid_argument(why + " (obstacle " + std::to_string(k) + ")");
-      const CbfRow r = cbf_row(pose, 0.0, obstacles[k], params_.alpha);
+      const Obstacle& o = obstacles[k];
+      const double sr = o.safe_radius();
+      const double beta = std::max(o.beta, params_.beta_ratio * sr * sr);
+      const double h = safe ? cbf_asym_row(pose, o, params_.alpha, beta, sr).h
+                            : cbf_row(pose, 0.0, o, params_.alpha).h;
+      const CbfRow r{h};
       if (r.h < rep.min_h) rep.min_h = r.h;
       if (r.h < 0.0 && rep.first_unsafe < 0) rep.first_unsafe = static_cast<int>(k);
     }
     rep.in_safe_sets = rep.first_unsafe < 0;
     t0_ = t0;
-    eta_ = {0.0, 0.0, 0.0, 0.0};
+    eta_ = eta0;
     u_prev_ = 0.0;
+    w_prev_ = 0.0;
     phi_d_last_ = te.phi_d;
+    e2_last_ = te.e2;
     reset_ = true;
     return rep;
   }
@@ -182,6 +224,7 @@ class Controller {
       diag_.resize(0);
       return fail(status::invalid_input);
     }
+    dt_hold_ = dt;
     const Command c = evaluate(t, pose, ref, obstacles);
     if ((c.status & status::zero_command) == 0) advance(dt);
     return c;
@@ -209,9 +252,18 @@ class Controller {
     funnels(te, t - t0_, st);                                 // (3), (4), (6), eta' of (7)
     surge_law(te, ref, st);                                   // u* of (8), |u| <= u_max
     heading_law(te, ref, st);                                 // w* of (8)
-    cbf_rows(pose, obstacles);                                // (9)-(10)
-    if (!std::isfinite(d.w_star) || !std::isfinite(d.u)) return fail(st | status::numerical_failure);
-    filter(obstacles.size, st);                               // (11)
+    if (params_.method == Method::safe) {
+      joint_rows(pose, obstacles);                            // asymmetric CBF rows in (u, w)
+      if (!std::isfinite(d.w_star) || !std::isfinite(d.u))
+        return fail(st | status::numerical_failure);
+      joint_filter(obstacles.size, st);                       // (u, w) filtered together
+      absorber(te, ref, st);                                  // sigma of the auxiliary system
+    } else {
+      cbf_rows(pose, obstacles);                              // (9)-(10)
+      if (!std::isfinite(d.w_star) || !std::isfinite(d.u))
+        return fail(st | status::numerical_failure);
+      filter(obstacles.size, st);                             // (11)
+    }
     // Error rates with the applied command (for diagnostics and tests).
     d.err[0].e_dot = e1_dot(te.phi_d, te.e2, ref.velocity, d.u);
     d.err[1].e_dot = d.phi_d_dot - d.w;
@@ -226,13 +278,17 @@ class Controller {
   //! previous-u surge law. No effect for the inflexible method or after a zero command.
   void advance(double dt) noexcept {
     u_prev_ = diag_.u;
+    w_prev_ = diag_.w;
     phi_d_last_ = diag_.phi_d;  // held value while e1 < e1_min
+    e2_last_ = diag_.err[1].e;  // the lifted e2 of the safe law
     if (params_.method == Method::inflexible || !(dt > 0.0) || !std::isfinite(dt)) return;
     const double kappa[2] = {params_.kappa_1, params_.kappa_2};
     for (int i = 0; i < 2; ++i) {
       const ErrorSignals& s = diag_.err[i];
-      eta_[2 * i] = eta_step_exact(eta_[2 * i], s.gain_r, kappa[i], s.tau_r, dt);
-      eta_[2 * i + 1] = eta_step_exact(eta_[2 * i + 1], s.gain_l, kappa[i], s.tau_l, dt);
+      // sigma = 0 except for the safe law (tau + 0.0 == tau: the other methods are unchanged).
+      eta_[2 * i] = eta_step_exact(eta_[2 * i], s.gain_r, kappa[i], s.tau_r + s.sigma_r, dt);
+      eta_[2 * i + 1] =
+          eta_step_exact(eta_[2 * i + 1], s.gain_l, kappa[i], s.tau_l + s.sigma_l, dt);
     }
   }
 
@@ -261,6 +317,8 @@ class Controller {
       te.phi_d = phi_d_last_;
       te.e2 = wrap_angle(te.phi_d - pose.phi);
     }
+    // Safe law: e2 lifted from its value at reset (a band wider than pi never sees a 2 pi jump).
+    if (params_.method == Method::safe) te.e2 = e2_last_ + wrap_angle(te.e2 - e2_last_);
     diag_.phi_d = te.phi_d;
     return te;
   }
@@ -290,10 +348,11 @@ class Controller {
     const ControllerParams& P = params_;
     const bool flexible = P.method != Method::inflexible;
     const double e[2] = {te.e1, te.e2};
-    const PerformanceParams* pp[2] = {&P.perf_1, &P.perf_2};
+    const PerformanceParams* pp[2] = {&perf_[0], &perf_[1]};
     const double kappa[2] = {P.kappa_1, P.kappa_2};
     for (int i = 0; i < 2; ++i) {
       ErrorSignals& s = d.err[i];
+      s.sigma_r = s.sigma_l = 0.0;
       s.e = e[i];
       s.sign = sign_[i];
       s.inflexible = inflexible_bounds(*pp[i], sign_[i], elapsed);
@@ -306,6 +365,26 @@ class Controller {
       s.ebar_l = fb.ebar_l;
       s.transform = transform_error(s.e, s.ebar_r, s.ebar_l, P.q_max);
       if (s.transform.saturated) st |= status::bound_violation;
+      s.zeta_ref = s.zeta_ref_dot = 0.0;
+      if (P.method == Method::safe) {  // zeta of the nominal value, q clipped to +-kRefQ[i]
+        const double S = s.ebar_r + s.ebar_l;
+        const double nominal = i == 0 ? e1_nominal_ : 0.0;
+        const double q = S > 0.0 ? (2.0 * nominal - s.ebar_r + s.ebar_l) / S : 0.0;
+        const bool clipped = !(std::abs(q) < kRefQ[i]);
+        s.zeta_ref = std::tan(0.5 * kPi * std::clamp(q, -kRefQ[i], kRefQ[i]));
+        if (i == 0 && !clipped) {
+          // d zeta(e_n; ebar_r, ebar_l) / dt, the partials of eq. (6) at e = e_n (section 5).
+          const AuxiliaryGains g = auxiliary_gains(s.e, s.ebar_r, s.ebar_l);
+          // eta' without sigma: feeding sigma forward closes a loop (sigma widens the band,
+          // which moves zeta_ref, which raises A and so sigma) that diverges.
+          const double er = eta_rate(g.c_r, kappa[i], s.eta_r, s.tau_r);
+          const double el = eta_rate(g.c_l, kappa[i], s.eta_l, s.tau_l);
+          const double f = (1.0 + s.zeta_ref * s.zeta_ref) * kPi / (S * S);
+          const double zd = -f * (nominal + s.ebar_l) * (s.inflexible.e_r_dot + er) +
+                            f * (s.ebar_r - nominal) * (s.inflexible.e_l_dot + el);
+          s.zeta_ref_dot = std::isfinite(zd) ? zd : 0.0;
+        }
+      }
       if (flexible) {
         const AuxiliaryGains g = auxiliary_gains(s.e, s.ebar_r, s.ebar_l);
         s.gain_r = g.c_r;
@@ -327,12 +406,19 @@ class Controller {
     d.a_surge = guidance_feedback(P.l_1, P.kappa_1, s1.transform, s1.inflexible, s1.eta_r,
                                   s1.eta_l, s1.tau_r, s1.tau_l) +
                 reference_radial_speed(te.phi_d, ref.velocity);
-    const SurgeSpeed u = surge_speed(P.surge_law, d.a_surge, te.e2, P.cos_e2_min, u_prev_);
-    if (u.singular) st |= status::e2_singular;
+    // Safe law: track zeta_ref instead of 0, L1 zeta -> L1 (zeta - zeta_ref) in A (not in the
+    // recovery form; zeta_ref = 0 for the other methods).
+    if (!s1.transform.saturated)
+      d.a_surge -= (P.l_1 * s1.zeta_ref + s1.zeta_ref_dot) / s1.transform.lam;
+    // The safe law always uses the regularised exact form (c_s = cos_e2_min) and its mismatch is
+    // absorbed (sigma_1): e2_singular is not a lost guarantee there and is not reported.
+    const SurgeLaw law = P.method == Method::safe ? SurgeLaw::exact : P.surge_law;
+    const SurgeSpeed u = surge_speed(law, d.a_surge, te.e2, P.cos_e2_min, u_prev_);
+    if (u.singular && P.method != Method::safe) st |= status::e2_singular;
     d.u_star = u.u_star;
     d.u = d.u_star;
     if (std::abs(d.u) > P.u_max) {
-      st |= status::u_saturated;
+      if (P.method != Method::safe) st |= status::u_saturated;  // safe: from the joint filter
       d.u = std::copysign(P.u_max, d.u_star);
     }
   }
@@ -347,6 +433,8 @@ class Controller {
     d.w_star = guidance_feedback(P.l_2, P.kappa_2, s2.transform, s2.inflexible, s2.eta_r,
                                  s2.eta_l, s2.tau_r, s2.tau_l) +
                d.phi_d_dot;
+    if (P.method == Method::safe && !s2.transform.saturated)
+      d.w_star -= P.l_2 * s2.zeta_ref / s2.transform.lam;  // L2 zeta -> L2 (zeta - zeta_ref)
   }
 
   //! The CBF (9) of every obstacle and its row A_o w <= b_o of (11) (10), with the applied u.
@@ -384,9 +472,184 @@ class Controller {
     }
   }
 
+  // ------------------------------------------------------------------ the safe law ------
+  // docs/safe_law.md, section 3. Constants of the design (documented there).
+  static constexpr double kNoiseSigmas = 6.0;    //!< k: funnel and margin widths in std devs
+  static constexpr double kNoiseHeading = 0.02;  //!< beta_2 [rad]: heading noise from position
+  //! Clip of q(e_n) in zeta_ref: e1's lower bound (<= -rho_1inf < 0 <= e1) cannot be reached, so
+  //! its target may sit near it; e2 keeps 10 % of its band (sampled-time room).
+  static constexpr double kRefQ[2] = {0.95, 0.8};
+  static constexpr double kRho0Floor = 0.1;      //!< m: rho_0 >= rho_inf (1 + m)
+  static constexpr double kFollow = 0.5;         //!< gamma: share of the speed the bounds may use
+
+  //! The joint filter's weights q = 1 / limit^2 (1 for no limit; q_u times surge_weight),
+  //! clipped to its range.
+  static JointFilterConfig joint_config(const ControllerParams& p) {
+    JointFilterConfig c;
+    c.capacity = p.max_obstacles;
+    auto weight = [](double lim) {
+      return (std::isfinite(lim) && lim > 0.0) ? std::clamp(1.0 / (lim * lim), 1e-9, 1e9) : 1.0;
+    };
+    c.q_u = std::clamp(p.surge_weight * weight(p.u_max), 1e-9, 1e9);
+    c.q_w = weight(p.w_max);
+    c.u_max = p.u_max;
+    c.w_max = p.w_max;
+    return c;
+  }
+
+  //! Safe law, at reset: the limit bands from the declared noise (3.5), rho_0 centring the
+  //! initial error and mu such that no bound shrinks faster than the robot can follow (3.4);
+  //! eta0 widens a band whose rho_0 was floored so that the initial error sits at its centre.
+  void build_funnels(const double e[2], const ReferenceSample& ref, std::array<double, 4>& eta0) {
+    const ControllerParams& P = params_;
+    const double k = kNoiseSigmas, sp = P.position_noise, sh = P.heading_noise;
+    // The stand-off also keeps the bearing rate of the reference, |p_d'| / e1, within w_max.
+    const double vd0 = ref.velocity.norm();
+    const double e1n = std::max({0.5 * P.perf_1.rho_inf, k * sp, sp / kNoiseHeading,
+                                 std::isfinite(P.w_max) && P.w_max > 0.0 ? vd0 / P.w_max : 0.0});
+    double w2 = k * (sh + (sp > 0.0 ? sp / (e1n - k * sp) : 0.0));
+    if (std::isfinite(P.w_max)) w2 += P.sensing_delay * P.w_max;
+    e1_nominal_ = e1n;
+    const double vd = ref.velocity.norm();
+    // Error speeds the robot can produce: v1 = u_max - |p_d'(t0)| (floored at 0.1 u_max), v2 =
+    // w_max (a turn in place; the phi_d' part is absorbed by sigma_2).
+    const double v[2] = {std::isfinite(P.u_max) ? std::max(P.u_max - vd, 0.1 * P.u_max) : kInf,
+                         P.w_max};
+    const PerformanceParams* base[2] = {&P.perf_1, &P.perf_2};
+    const double rho_inf[2] = {2.0 * e1n, std::max(P.perf_2.rho_inf, w2)};
+    const double dr[2] = {1.0, 1.0}, dl[2] = {1.0, 1.0};
+    for (int i = 0; i < 2; ++i) {
+      PerformanceParams& p = perf_[i];
+      p.rho_inf = rho_inf[i];
+      p.delta_r = dr[i];
+      p.delta_l = dl[i];
+      const double s = initial_sign(e[i]);
+      const double near = s > 0.0 ? p.delta_r : p.delta_l, far = s > 0.0 ? p.delta_l : p.delta_r;
+      const double centred = (std::abs(e[i]) + p.rho_inf) / (1.0 + 0.5 * (near - far));
+      const double floor = p.rho_inf * (1.0 + kRho0Floor);
+      p.rho_0 = std::max(floor, centred);
+      const double span = (1.0 + std::max(p.delta_r, p.delta_l)) * (p.rho_0 - p.rho_inf);
+      p.mu = base[i]->mu;
+      if (std::isfinite(v[i])) p.mu = std::min(p.mu, kFollow * v[i] / span);
+      if (centred < floor) {
+        const InflexibleBounds b = inflexible_bounds(p, s, 0.0);
+        const double twice_centre = b.e_r - b.e_l;  // upper + lower
+        eta0[2 * i + 1] = std::max(0.0, twice_centre - 2.0 * e[i]);
+        eta0[2 * i] = std::max(0.0, 2.0 * e[i] - twice_centre);
+      }
+    }
+  }
+
+  //! Safe law: the asymmetric CBF row of every obstacle with the measurement-robust margin
+  //! (docs/safe_law.md#robust-cbf), in (u, w); d.h is the robust h~.
+  void joint_rows(const Pose& pose, Span<Obstacle> obstacles) noexcept {
+    Diagnostics& d = diag_;
+    const ControllerParams& P = params_;
+    const double cphi = std::cos(pose.phi), sphi = std::sin(pose.phi);
+    const double hold = P.sensing_delay + dt_hold_;
+    const double u_lim = std::isfinite(P.u_max) ? P.u_max : std::abs(u_prev_);
+    const double w_lim = std::isfinite(P.w_max) ? P.w_max : std::abs(w_prev_);
+    const double eps_phi = kNoiseSigmas * P.heading_noise + hold * w_lim;
+    for (std::size_t k = 0; k < obstacles.size; ++k) {
+      const Obstacle& o = obstacles[k];
+      const double r = o.safe_radius();
+      const double beta = std::max(o.beta, P.beta_ratio * r * r);
+      const double eps_p = kNoiseSigmas * P.position_noise + hold * (u_lim + o.velocity.norm());
+      const RobustCbf m = robust_cbf(beta, r, eps_p, eps_phi);
+      const JointCbfRow row =
+          detail::cbf_asym_row_impl(pose.x, pose.y, cphi, sphi, o, P.alpha, m.beta, m.r, m.h_off);
+      d.h[k] = row.h;
+      ju_[k] = row.a_u;
+      jw_[k] = row.a_w;
+      jb_[k] = row.b;
+      d.a[k] = row.a_w;
+      d.b[k] = row.b;  // b - a_u u after the filter (the one-variable row at the applied u)
+    }
+  }
+
+  //! Safe law: (u, w) = projection of (u*, w*) on the box and the rows; on an infeasible set the
+  //! rows are re-ordered by increasing h (the nearest constraint first) and solved again.
+  void joint_filter(std::size_t n, std::uint32_t& st) noexcept {
+    Diagnostics& d = diag_;
+    const ControllerParams& P = params_;
+    JointFilterResult res = joint_.solve(d.u_star, d.w_star, ju_.data(), jw_.data(), jb_.data(),
+                                         n, jstate_.data());
+    if (!res.feasible && !res.overflow) {
+      for (std::size_t k = 0; k < n; ++k) order_[k] = k;
+      for (std::size_t k = 1; k < n; ++k) {  // insertion sort by h (no allocation)
+        const std::size_t x = order_[k];
+        std::size_t j = k;
+        for (; j > 0 && d.h[order_[j - 1]] > d.h[x]; --j) order_[j] = order_[j - 1];
+        order_[j] = x;
+      }
+      for (std::size_t k = 0; k < n; ++k) {
+        ou_[k] = ju_[order_[k]];
+        ow_[k] = jw_[order_[k]];
+        ob_[k] = jb_[order_[k]];
+      }
+      res = joint_.solve(d.u_star, d.w_star, ou_.data(), ow_.data(), ob_.data(), n,
+                         ostate_.data());
+      for (std::size_t k = 0; k < n; ++k) jstate_[order_[k]] = ostate_[k];
+    }
+    const double u_box = std::clamp(d.u_star, -P.u_max, P.u_max);
+    const double w_box = std::clamp(d.w_star, -P.w_max, P.w_max);
+    if (!res.feasible) st |= status::filter_infeasible;
+    if (res.u_saturated) st |= status::u_saturated;
+    if (res.w_saturated) st |= status::w_saturated;
+    if (res.u != u_box || res.w != w_box) st |= status::filter_active;
+    d.u = res.u;
+    d.w = res.w;
+    d.w_opt = res.w;
+    FilterResult& f = d.filter;
+    f = FilterResult{};
+    f.w = res.w;
+    f.w_unboxed = res.w;
+    f.feasible = res.feasible;
+    f.modified = res.modified;
+    f.violated = res.violated;
+    f.max_violation = res.max_violation;
+    for (std::size_t k = 0; k < n; ++k) {
+      const double v = ju_[k] * d.u + jw_[k] * d.w - jb_[k];
+      d.violation[k] = std::max(0.0, v);
+      d.infeasible[k] = jstate_[k] == JointRowState::dropped;
+      d.active[k] = jstate_[k] == JointRowState::active;
+      d.b[k] = jb_[k] - ju_[k] * d.u;
+    }
+  }
+
+  //! Safe law: phi_d' and w* at the applied u, the deviations Delta_i from the ideal inputs and
+  //! the absorber inputs sigma (docs/safe_law.md#design-absorber); eta' includes them.
+  void absorber(const TrackingErrors& te, const ReferenceSample& ref, std::uint32_t st) noexcept {
+    Diagnostics& d = diag_;
+    const ControllerParams& P = params_;
+    const double pd_target = d.phi_d_dot;
+    d.phi_d_dot =
+        (st & status::e1_floor) ? 0.0 : phi_d_dot(te.e1, te.phi_d, te.e2, ref.velocity, d.u);
+    d.w_star += d.phi_d_dot - pd_target;
+    const double delta[2] = {d.a_surge - d.u * std::cos(te.e2), d.w_star - d.w};
+    const double kappa[2] = {P.kappa_1, P.kappa_2};
+    for (int i = 0; i < 2; ++i) {
+      ErrorSignals& s = d.err[i];
+      const double dl = std::isfinite(delta[i]) ? delta[i] : 0.0;
+      s.sigma_r = std::max(0.0, dl);
+      s.sigma_l = std::max(0.0, -dl);
+      s.eta_r_dot = eta_rate(s.gain_r, kappa[i], s.eta_r, s.tau_r + s.sigma_r);
+      s.eta_l_dot = eta_rate(s.gain_l, kappa[i], s.eta_l, s.tau_l + s.sigma_l);
+    }
+  }
+
   ControllerParams params_;
   AngularSpeedFilter filter_;
+  JointFilter joint_;
   Diagnostics diag_;
+  std::vector<double> ju_, jw_, jb_, ou_, ow_, ob_;  //!< joint rows, and re-ordered copies
+  std::vector<std::size_t> order_;
+  std::vector<JointRowState> jstate_, ostate_;
+  PerformanceParams perf_[2];  //!< the performance functions in use (see performance())
+  double e1_nominal_ = 0.0;    //!< safe law: e1_n [m]
+  double e2_last_ = 0.0;       //!< safe law: lifted e2 of the last step [rad]
+  double dt_hold_ = 0.0;       //!< the hold interval of the current step (0 for evaluate alone)
+  double w_prev_ = 0.0;
   bool reset_ = false;
   double t0_ = 0.0;
   double sign_[2] = {1.0, 1.0};

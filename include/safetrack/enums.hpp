@@ -16,7 +16,9 @@ namespace safetrack {
 #define SAFETRACK_METHOD_VALUES(X)                                                    \
   X(proposed, "flexible bounds (eta from eq. 7) + CBF filter (11): the paper's method") \
   X(inflexible, "eta = 0 (standard PPC, the paper's comparison [9]) + CBF filter")     \
-  X(no_filter, "flexible bounds, w = w* (no CBF): the paper's Fig. 4(b)")
+  X(no_filter, "flexible bounds, w = w* (no CBF): the paper's Fig. 4(b)")                \
+  X(safe, "the safe law (docs/safe_law.md#safe-design): funnels built at reset, an auxiliary " \
+          "system that absorbs every input deviation, (u, w) filtered together")
 
 //! Form of u* in eq. (8).
 #define SAFETRACK_SURGE_LAW_VALUES(X)                              \

@@ -48,6 +48,7 @@ inline constexpr Interval above_one{1.0, kInf, false, false};          //!< (1, 
 inline constexpr Interval unit_open{0.0, 1.0, false, false};           //!< (0, 1)
 inline constexpr Interval unit_closed{0.0, 1.0, true, true};           //!< [0, 1]
 inline constexpr Interval capacity{1.0, 1e6, true, true};              //!< [1, 1000000]
+inline constexpr Interval weight{1e-6, 1e6, true, true};               //!< [1e-6, 1000000]
 inline constexpr Interval any{-kInf, kInf, false, false};  //!< no numeric range (enums, tables)
 }  // namespace ranges
 
@@ -96,7 +97,19 @@ struct Field {
   X(double, e1_min, 1e-6, ranges::positive, "m", "e1 floor for phi_d, phi_d'")                  \
   X(double, cos_e2_min, 1e-3, ranges::unit_open, "-", "floor on cos(e2) in u* = A / cos(e2)")    \
   X(double, q_max, 1.0 - 1e-9, ranges::unit_open, "-", "saturation of |N/S| in (6)")            \
-  X(std::size_t, max_obstacles, 128, ranges::capacity, "-", "capacity preallocated for step()")
+  X(std::size_t, max_obstacles, 128, ranges::capacity, "-", "capacity preallocated for step()") \
+  X(double, beta_ratio, 0.25, ranges::non_negative, "-",                                        \
+    "safe law: heading weight of the asymmetric CBF, beta = max(beta_o, beta_ratio (R_o + "      \
+    "rho_o)^2) (docs/safe_law.md#asym-row)")                                                    \
+  X(double, surge_weight, 1.0, ranges::weight, "-",                                             \
+    "safe law: cost of a surge change against a turn in the joint filter, q_u = surge_weight / " \
+    "u_max^2, q_w = 1 / w_max^2 (docs/safe_law.md#design-filter)")                              \
+  X(double, position_noise, 0.0, ranges::non_negative, "m",                                     \
+    "safe law: declared std of the measured x and y (sizes funnels and the safety margin)")     \
+  X(double, heading_noise, 0.0, ranges::non_negative, "rad",                                    \
+    "safe law: declared std of the measured heading")                                          \
+  X(double, sensing_delay, 0.0, ranges::non_negative, "s",                                      \
+    "safe law: declared age of the measured pose (latency)")
 // clang-format on
 
 //! Controller parameters: a plain struct generated from SAFETRACK_CONTROLLER_PARAMS (see the

@@ -122,12 +122,15 @@ class Method:
       inflexible : eta = 0 (standard PPC, the paper's comparison [9]) + CBF filter
 
       no_filter : flexible bounds, w = w* (no CBF): the paper's Fig. 4(b)
+
+      safe : the safe law (docs/safe_law.md#safe-design): funnels built at reset, an auxiliary system that absorbs every input deviation, (u, w) filtered together
     """
 
     __members__: typing.ClassVar[dict[str, Method]]
     inflexible: typing.ClassVar[Method]
     no_filter: typing.ClassVar[Method]
     proposed: typing.ClassVar[Method]
+    safe: typing.ClassVar[Method]
     @typing.overload
     def __eq__(self, other: Method) -> bool: ...
     @typing.overload
@@ -390,6 +393,11 @@ class ControllerParams:
         typing.Any,
         typing.Any,
         typing.Any,
+        typing.Any,
+        typing.Any,
+        typing.Any,
+        typing.Any,
+        typing.Any,
     ]: ...
     def __init__(
         self,
@@ -417,6 +425,11 @@ class ControllerParams:
         cos_e2_min: typing.SupportsFloat | typing.SupportsIndex = 0.001,
         q_max: typing.SupportsFloat | typing.SupportsIndex = 0.999999999,
         max_obstacles: typing.SupportsInt | typing.SupportsIndex = 128,
+        beta_ratio: typing.SupportsFloat | typing.SupportsIndex = 0.25,
+        surge_weight: typing.SupportsFloat | typing.SupportsIndex = 1.0,
+        position_noise: typing.SupportsFloat | typing.SupportsIndex = 0.0,
+        heading_noise: typing.SupportsFloat | typing.SupportsIndex = 0.0,
+        sensing_delay: typing.SupportsFloat | typing.SupportsIndex = 0.0,
     ) -> None:
         """
         Create parameters; every field is a keyword argument with the C++ default (not validated here).
@@ -446,6 +459,13 @@ class ControllerParams:
     @alpha.setter
     def alpha(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
+    def beta_ratio(self) -> float:
+        """
+        safe law: heading weight of the asymmetric CBF, beta = max(beta_o, beta_ratio (R_o + rho_o)^2) (docs/safe_law.md#asym-row); in [0, inf)
+        """
+    @beta_ratio.setter
+    def beta_ratio(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
     def cos_e2_min(self) -> float:
         """
         floor on cos(e2) in u* = A / cos(e2); in (0, 1)
@@ -459,6 +479,13 @@ class ControllerParams:
         """
     @e1_min.setter
     def e1_min(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def heading_noise(self) -> float:
+        """
+        safe law: declared std of the measured heading [rad]; in [0, inf)
+        """
+    @heading_noise.setter
+    def heading_noise(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def iota(self) -> float:
         """
@@ -504,7 +531,7 @@ class ControllerParams:
     @property
     def method(self) -> Method:
         """
-        which controller of the paper's comparison; one of proposed, inflexible, no_filter (Method or its name)
+        which controller of the paper's comparison; one of proposed, inflexible, no_filter, safe (Method or its name)
         """
     @method.setter
     def method(self, arg1: Method | str) -> None: ...
@@ -523,6 +550,13 @@ class ControllerParams:
     @perf_2.setter
     def perf_2(self, arg0: PerformanceParams) -> None: ...
     @property
+    def position_noise(self) -> float:
+        """
+        safe law: declared std of the measured x and y (sizes funnels and the safety margin) [m]; in [0, inf)
+        """
+    @position_noise.setter
+    def position_noise(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
     def q_max(self) -> float:
         """
         saturation of |N/S| in (6); in (0, 1)
@@ -530,12 +564,26 @@ class ControllerParams:
     @q_max.setter
     def q_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
+    def sensing_delay(self) -> float:
+        """
+        safe law: declared age of the measured pose (latency) [s]; in [0, inf)
+        """
+    @sensing_delay.setter
+    def sensing_delay(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
     def surge_law(self) -> SurgeLaw:
         """
         form of u* in eq. (8); one of exact, previous_u (SurgeLaw or its name)
         """
     @surge_law.setter
     def surge_law(self, arg1: SurgeLaw | str) -> None: ...
+    @property
+    def surge_weight(self) -> float:
+        """
+        safe law: cost of a surge change against a turn in the joint filter, q_u = surge_weight / u_max^2, q_w = 1 / w_max^2 (docs/safe_law.md#design-filter); in [1e-06, 1000000]
+        """
+    @surge_weight.setter
+    def surge_weight(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def tau_combination(self) -> TauCombination:
         """

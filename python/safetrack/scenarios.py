@@ -132,9 +132,10 @@ class Scenario:
         return [BASE_PRESET] + sorted(n for n in self.presets if n != BASE_PRESET)
 
     def preset(
-        self, name: str = BASE_PRESET, method: str | Method = "proposed"
+        self, name: str = BASE_PRESET, method: str | Method | None = None
     ) -> ControllerParams:
-        """A copy of preset ``name`` with ``method`` set (ScenarioError for an unknown name)."""
+        """A copy of preset ``name`` with ``method`` set (None: the preset's own method, e.g.
+        ``safe`` for the safe preset; ScenarioError for an unknown name)."""
         try:
             params = self.presets[name]
         except (KeyError, TypeError):
@@ -143,7 +144,8 @@ class Scenario:
                 f"{', '.join(self.preset_names())}{_did_you_mean(name, self.presets)}"
             ) from None
         out = params.copy()
-        out.method = method_from_name(method)
+        if method is not None:
+            out.method = method_from_name(method)
         return out
 
     def default_preset(self) -> str:
@@ -152,7 +154,7 @@ class Scenario:
         return DEFAULT_PRESET if DEFAULT_PRESET in self.presets else BASE_PRESET
 
     def simulate(
-        self, preset: str | None = None, method: str | Method = "proposed", **overrides: Any
+        self, preset: str | None = None, method: str | Method | None = None, **overrides: Any
     ) -> Any:
         """Run this scenario with preset ``preset`` (default: :meth:`default_preset`) and return
         the ``SimulationResult``.
@@ -251,7 +253,7 @@ def scenario_path(name: str) -> Path:
 
 def get_scenario(
     name: str | os.PathLike[str],
-    method: str | Method = "proposed",
+    method: str | Method | None = None,
     preset: str = BASE_PRESET,
 ) -> Scenario:
     """The scenario ``name`` (shipped name or path) with ``params`` = ``preset`` for ``method``.
@@ -259,7 +261,7 @@ def get_scenario(
     ScenarioError (a ValueError) for an unknown scenario or preset; ValueError for an unknown
     method.
     """
-    m = method_from_name(method)
+    m = None if method is None else method_from_name(method)
     sc = load_scenario(name)
     sc.params = sc.preset(preset, m)
     return sc

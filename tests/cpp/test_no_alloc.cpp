@@ -148,12 +148,19 @@ TEST_CASE("no allocation: Controller::step with 3 and 100 obstacles allocates no
   auto g = st_test::rng(501);
   const std::size_t steps = st_test::scaled(100, 2000);
   for (std::size_t n_obs : {std::size_t{3}, std::size_t{100}}) {
-    for (Method method : {Method::proposed, Method::inflexible, Method::no_filter}) {
+    for (Method method : {Method::proposed, Method::inflexible, Method::no_filter, Method::safe}) {
       INFO("n_obs " << n_obs << ", method " << static_cast<int>(method));
       ControllerParams P;
       P.method = method;
       P.w_max = 2.0;
       P.u_max = 5.0;
+      if (method == Method::safe) {  // the safe preset's own settings, a declared noise and delay
+        P.cos_e2_min = 0.5;
+        P.tau_scale = {0.0, 0.0, 0.0, 0.0};
+        P.position_noise = 0.01;
+        P.heading_noise = 0.01;
+        P.sensing_delay = 0.02;
+      }
       const std::vector<Obstacle> obs = make_obstacles(n_obs, g);
       const std::vector<Obstacle> too_many = make_obstacles(P.max_obstacles + 1, g);
       const Trajectory ref{Sinusoid{}};
@@ -198,6 +205,8 @@ TEST_CASE("no allocation: Controller::step with 3 and 100 obstacles allocates no
       CHECK((seen & status::too_many_obstacles) != 0u);
       CHECK((seen & status::e1_floor) != 0u);
       if (method == Method::proposed && n_obs == 100) CHECK((seen & status::filter_infeasible) != 0u);
+      // The safe law re-orders the rows on an infeasible step (its allocation-free sort).
+      if (method == Method::safe && n_obs == 100) CHECK((seen & status::filter_infeasible) != 0u);
     }
   }
 }
@@ -222,4 +231,38 @@ TEST_CASE("no allocation: AngularSpeedFilter::solve within its capacity") {
   }
   CHECK(news == 0);
   CHECK(infeasible > 0);
+}
+
+TEST_CASE("no allocation: JointFilter::solve within its capacity, and beyond it") {
+  auto g = st_test::rng(503);
+  JointFilterConfig cfg;
+  cfg.capacity = 100;
+  cfg.q_u = 1.0 / 9.0;
+  cfg.q_w = 0.25;
+  cfg.u_max = 3.0;
+  cfg.w_max = 2.0;
+  JointFilter filter(cfg);
+  std::vector<double> au(120), aw(120), b(120);
+  std::vector<JointRowState> state(120);
+  std::size_t news = 0;
+  int infeasible = 0, overflow = 0;
+  {
+    AllocationCounter counter;
+    for (int rep = 0; rep < 2000; ++rep) {
+      const std::size_t n = rep % 10 == 0 ? 120 : 100;
+      for (std::size_t k = 0; k < n; ++k) {
+        au[k] = st_test::uniform(g, -2, 2);
+        aw[k] = st_test::uniform(g, -2, 2);
+        b[k] = st_test::uniform(g, -3, 5);
+      }
+      const JointFilterResult r = filter.solve(st_test::uniform(g, -4, 4), st_test::uniform(g, -3, 3), au.data(),
+                                               aw.data(), b.data(), n, state.data());
+      infeasible += !r.feasible;
+      overflow += r.overflow;
+    }
+    news = counter.news();
+  }
+  CHECK(news == 0);
+  CHECK(infeasible > 0);
+  CHECK(overflow > 0);
 }

@@ -111,7 +111,7 @@ TEST_CASE("schema: ranges print as before") {
   CHECK(error_of(p) == "perf_2.rho_0 = 0.05 is out of range; allowed: (rho_inf = 0.1, inf)");
   p = {};
   p.method = static_cast<Method>(9);
-  CHECK(error_of(p) == "method = 9 is out of range; allowed: proposed, inflexible, no_filter");
+  CHECK(error_of(p) == "method = 9 is out of range; allowed: proposed, inflexible, no_filter, safe");
 }
 
 TEST_CASE("schema: enum names parse back") {

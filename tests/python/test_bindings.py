@@ -76,7 +76,7 @@ def test_status_intflag() -> None:
 @pytest.mark.parametrize(
     ("enum", "names"),
     [
-        (st.Method, ["proposed", "inflexible", "no_filter"]),
+        (st.Method, ["proposed", "inflexible", "no_filter", "safe"]),
         (st.SurgeLaw, ["exact", "previous_u"]),
         (st.TauCombination, ["sum", "max"]),
         (st.Integrator, ["rk4", "exact"]),

@@ -45,7 +45,7 @@ def test_list_and_registry() -> None:
         sc = load_scenario(name)
         assert sc.name == name
         assert sc.source is not None and sc.source.name == f"{name}.toml"
-        assert sc.preset_names() == ["paper", "robust"]
+        assert sc.preset_names() == ["paper", "robust", "safe"]
         assert SCENARIOS[name]().name == name
 
 
@@ -218,8 +218,8 @@ def test_get_scenario_and_preset() -> None:
     p.iota = 99.0  # a copy
     assert sc.presets["robust"].iota == 12.0
     assert sc.presets["robust"].method == st.Method.proposed
-    with pytest.raises(ScenarioError, match=r"'robus' is unknown; available: paper, robust "
-                                            r"\(did you mean 'robust'\?\)"):
+    with pytest.raises(ScenarioError, match=r"'robus' is unknown; available: paper, robust, "
+                                            r"safe \(did you mean 'robust'\?\)"):
         sc.preset("robus")
     with pytest.raises(ValueError, match="method"):
         sc.preset("robust", "bogus")

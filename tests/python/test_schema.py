@@ -41,6 +41,8 @@ def _other_value(f: dict[str, Any]) -> Any:
         return [0.5 + x for x in default]
     if kind == "int":
         return default // 2
+    if default == 0.0:  # the declared sensing of the safe law
+        return 0.25
     return 7.0 if default == float("inf") else 0.5 * default
 
 
@@ -152,7 +154,7 @@ def test_all_fields_at_once_through_toml(tmp_path: Path) -> None:
 
 
 def test_enums_and_status_bits_come_from_cpp() -> None:
-    assert METHOD_NAMES == ("proposed", "inflexible", "no_filter")
+    assert METHOD_NAMES == ("proposed", "inflexible", "no_filter", "safe")
     assert tuple(st.Method.__members__) == METHOD_NAMES
     bits = st.status.bits
     assert len(bits) == 11

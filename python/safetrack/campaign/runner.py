@@ -125,10 +125,22 @@ def preset_params(scale: str, preset: str,
 # ------------------------------------------------------------------------ one run ------
 
 
+def declare_sensing(params: _core.ControllerParams, spec: RunSpec) -> _core.ControllerParams:
+    """The run's sensor declared to the controller: position_noise, heading_noise and
+    sensing_delay from the family's [sensing] table (used by the safe law to size its funnels
+    and its safety margin, docs/safe_law.md#design-noise; ignored by the other methods)."""
+    s = spec.sensing
+    if s:
+        params.position_noise = float(s["position_std"])
+        params.heading_noise = float(s["heading_std"])
+        params.sensing_delay = float(s["delay_steps"]) * spec.dt
+    return params
+
+
 def simulate_task(task: RunTask) -> tuple[RunSpec, Any, str]:
     """Sample and simulate one run: (spec, SimulationResult or None, refusal message)."""
     spec = sample_run(task.family, task.seed, task.index)
-    params = preset_params(spec.scale, task.preset, task.sweep)
+    params = declare_sensing(preset_params(spec.scale, task.preset, task.sweep), spec)
     try:
         result = _core.simulate(
             params, spec.reference(), [o.to_core() for o in spec.obstacles],

@@ -107,8 +107,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--preset", default=None,
                      help=f"controller preset of the scenario (default: {DEFAULT_PRESET} when "
                           "the file defines it, else paper, its [controller])")
-    sim.add_argument("--method", default="proposed", choices=METHOD_NAMES,
-                     help="controller variant (default: proposed)")
+    sim.add_argument("--method", default=None, choices=METHOD_NAMES,
+                     help="controller variant (default: the preset's own; proposed for paper "
+                          "and robust)")
     sim.add_argument("--out", type=Path, default=None,
                      help="output directory (default: out/simulate/<scenario>-<preset>)")
     sim.add_argument("--dt", type=_positive_float("--dt"), default=None,

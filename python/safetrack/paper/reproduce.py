@@ -124,10 +124,13 @@ def _plan(cfg: ReproduceConfig) -> _Plan:
         scenario.t_final = float(cfg.t_final)
     if not scenario.t_final > scenario.t0:
         raise ValueError(f"t_final = {scenario.t_final:g} must be > t0 = {scenario.t0:g}")
-    all_presets = list(scenario.preset_names())
+    # The paper's comparison (three methods per preset) is of the presets of the paper's method;
+    # a preset with its own method (the safe law) is not part of the reproduction.
+    all_presets = [n for n in scenario.preset_names()
+                   if scenario.presets[n].method == _core.Method.proposed]
     presets = list(all_presets if cfg.presets is None else cfg.presets)
     for name in presets:
-        if name not in scenario.presets:
+        if name not in all_presets:
             raise ValueError(
                 f"preset = {name!r} is unknown for scenario {scenario.name!r}; allowed: "
                 f"{', '.join(all_presets)}, all"

@@ -257,7 +257,7 @@ namespace {
 template <class M>
 void other_value(M& v) {
   if constexpr (std::is_same_v<M, double>) {
-    v = std::isinf(v) ? 7.0 : 0.5 * v;
+    v = std::isinf(v) ? 7.0 : (v == 0.0 ? 0.25 : 0.5 * v);
   } else if constexpr (std::is_same_v<M, std::size_t>) {
     v = v / 2;
   } else if constexpr (std::is_same_v<M, safetrack::BoundArray>) {

@@ -1,0 +1,420 @@
+// The safe law (docs/safe_law.md, section 3): the asymmetric CBF row (finite differences), the
+// measurement-robust margin (sampled true poses), the funnels built at reset (every start
+// accepted, no bound faster than the robot), the absorber's exactness (zeta' from the
+// diagnostics and by central differences) and the safety claims on simulated closed-loop runs
+// (h >= 0 on the true pose, errors inside their funnels, eta >= 0, limits, no NaN).
+#include <doctest/doctest.h>
+
+#include <safetrack/safetrack.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "test_config.hpp"
+
+using namespace safetrack;
+using st_test::uniform;
+
+namespace {
+
+Vec2 random_vec(std::mt19937_64& g, double lo, double hi) { return Vec2(uniform(g, lo, hi), uniform(g, lo, hi)); }
+
+// h = d^2 - beta g(theta) - r^2 - off, g = (1 + cos theta)^2 / 4, from its definition (atan2).
+double h_asym_def(const Pose& p, const Vec2& po, double beta, double r, double off = 0.0) {
+  const double th = p.phi - std::atan2(po.y() - p.y, po.x() - p.x);
+  const double opc = 1.0 + std::cos(th);
+  return (p.position() - po).squaredNorm() - 0.25 * beta * opc * opc - r * r - off;
+}
+
+// The safe preset of paper.toml (the values are repeated here so that a test fails if the
+// preset's meaning changes; tests/python checks the file itself).
+ControllerParams safe_params() {
+  ControllerParams p;
+  p.method = Method::safe;
+  p.perf_1.rho_inf = 0.2;
+  p.perf_1.mu = 0.2;
+  p.perf_2.rho_inf = 0.1;
+  p.perf_2.mu = 0.2;
+  p.tau_scale = {0.0, 0.0, 0.0, 0.0};
+  p.cos_e2_min = 0.5;
+  p.beta_ratio = 0.25;
+  p.surge_weight = 1e4;
+  p.u_max = 3.0;
+  p.w_max = 2.0;
+  return p;
+}
+
+Obstacle make_obstacle(Vec2 c, Vec2 v, double R, double rho) {
+  Obstacle o;
+  o.position = c;
+  o.velocity = v;
+  o.radius = R;
+  o.margin = rho;
+  o.beta = 1.0;
+  return o;
+}
+
+}  // namespace
+
+TEST_CASE("safe law: asymmetric cbf row: h' = b - alpha h - a_u u - a_w w equals central differences") {
+  auto g = st_test::rng(901);
+  const std::size_t n = st_test::scaled(10, 1000);
+  int fails = 0;
+  std::size_t near_boundary = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Pose pose{uniform(g, -50, 50), uniform(g, -50, 50), uniform(g, -4, 4)};
+    Obstacle o;
+    o.radius = uniform(g, 0.1, 3.0);
+    o.margin = uniform(g, 0.0, 3.0);
+    const double beta = st_test::coin(g, 0.1) ? 0.0 : uniform(g, 0.1, 10.0);
+    const double r = o.safe_radius() * uniform(g, 1.0, 1.2), off = uniform(g, 0.0, 0.5);
+    double d = std::exp(uniform(g, std::log(0.3), std::log(40.0)));
+    if (st_test::coin(g, 0.3)) {
+      d = r * uniform(g, 0.98, 1.05);
+      ++near_boundary;
+    }
+    const double a = uniform(g, -kPi, kPi);
+    o.position = pose.position() + d * Vec2(std::cos(a), std::sin(a));
+    o.velocity = st_test::coin(g, 0.25) ? Vec2::Zero() : random_vec(g, -2, 2);
+    const double u = uniform(g, -3, 3), w = uniform(g, -3, 3), alpha = uniform(g, 0.0, 2.0);
+    const JointCbfRow row = cbf_asym_row(pose, o, alpha, beta, r, off);
+    const double eps = 1e-5 * std::min(1.0, d);
+    auto h_at = [&](double s) {
+      return h_asym_def(integrate_exact(pose, u, w, s), o.position + s * o.velocity, beta, r, off);
+    };
+    const double fd = (h_at(eps) - h_at(-eps)) / (2 * eps);
+    const double an = cbf_joint_h_dot(row, u, w, alpha);
+    const double scale = 1.0 + 2 * d * (std::abs(u) + o.velocity.norm()) +
+                         beta * (std::abs(w) + (std::abs(u) + o.velocity.norm()) / d);
+    ST_LOOP_CHECK(fails, std::abs(fd - an) <= 1e-7 * scale, "h' fd=" << fd << " an=" << an << " d=" << d);
+    ST_LOOP_CHECK(fails, std::abs(row.h - h_asym_def(pose, o.position, beta, r, off)) <= 1e-12 * (1 + d * d + beta),
+                  "h");
+    // The coefficients never vanish together for d > 0 and beta > 0 (authority side-on).
+    if (beta > 0.0) ST_LOOP_CHECK(fails, std::abs(row.a_u) + std::abs(row.a_w) > 0.0, "zero row at d=" << d);
+  }
+  CHECK(fails == 0);
+  CHECK(near_boundary > n / 5);
+  // Side-on (c = 0): (a_u, a_w) = (-beta / (2 d), -+beta / 2); facing away (c = -1): g = 0.
+  Obstacle o = make_obstacle(Vec2(0, 5), Vec2::Zero(), 1.0, 1.0);
+  const JointCbfRow side = cbf_asym_row(Pose{0, 0, 0}, o, 0.5, 4.0, 2.0);
+  CHECK(side.a_u == doctest::Approx(-4.0 / 10.0));
+  CHECK(std::abs(side.a_w) == doctest::Approx(2.0));
+  const JointCbfRow away = cbf_asym_row(Pose{0, 0, -kPi / 2}, o, 0.5, 4.0, 2.0);
+  CHECK(away.h == doctest::Approx(25.0 - 4.0));
+  CHECK(away.a_u == doctest::Approx(-10.0));
+}
+
+TEST_CASE("safe law: a static obstacle with h >= 0 admits (u, w) = (0, 0); the side-on row keeps authority") {
+  auto g = st_test::rng(902);
+  const std::size_t n = st_test::scaled(10, 1000);
+  int fails = 0, side_on = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Pose pose{uniform(g, -5, 5), uniform(g, -5, 5), uniform(g, -4, 4)};
+    Obstacle o = make_obstacle(Vec2::Zero(), Vec2::Zero(), uniform(g, 1.0, 2.0), uniform(g, 2.0, 3.0));
+    const double r = o.safe_radius(), beta = 0.25 * r * r;
+    const double d = std::sqrt(r * r + beta) + uniform(g, 0.0, 3.0);  // h >= 0 for any heading
+    const double a = uniform(g, -kPi, kPi);
+    o.position = pose.position() + d * Vec2(std::cos(a), std::sin(a));
+    const JointCbfRow row = cbf_asym_row(pose, o, 0.5, beta, r);
+    ST_LOOP_CHECK(fails, row.h >= 0 && row.b >= 0, "h=" << row.h << " b=" << row.b);
+    // issue 7 section 3.9: on the safe circle, a moving obstacle closing at 0.3 m/s from any
+    // direction, |u| <= 3, |w| <= 2: some (u, w) in the box satisfies the row.
+    Obstacle m = o;
+    const double hd = std::sqrt(r * r + 0.25 * beta * std::pow(1 + std::cos(uniform(g, -kPi, kPi)), 2));
+    m.position = pose.position() + hd * Vec2(std::cos(a), std::sin(a));
+    m.velocity = 0.3 * Vec2(std::cos(uniform(g, -kPi, kPi)), std::sin(uniform(g, -kPi, kPi))).normalized();
+    const JointCbfRow mr = cbf_asym_row(pose, m, 0.5, beta, r);
+    const double best = -3.0 * std::abs(mr.a_u) - 2.0 * std::abs(mr.a_w);  // min over the box
+    side_on += std::abs(std::cos(pose.phi - a)) < 0.1;
+    ST_LOOP_CHECK(fails, best <= mr.b, "no admissible input: b=" << mr.b << " best=" << best);
+  }
+  CHECK(fails == 0);
+  CHECK(side_on > 0);
+}
+
+TEST_CASE("safe law: robust margin: h~ >= 0 on the measured pose implies h >= 0 on the true pose") {
+  auto g = st_test::rng(903);
+  const std::size_t n = st_test::scaled(2, 1000);
+  int fails = 0;
+  std::size_t tested = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double r = uniform(g, 0.2, 5.0), beta = uniform(g, 0.0, 0.5) * r * r;
+    const double eps_p = uniform(g, 0.0, 0.3) * r, eps_phi = uniform(g, 0.0, 0.3);
+    const RobustCbf m = robust_cbf(beta, r, eps_p, eps_phi);
+    Obstacle o = make_obstacle(Vec2::Zero(), Vec2::Zero(), r / 2, r / 2);
+    const Pose seen{uniform(g, -3, 3) * r, uniform(g, -3, 3) * r, uniform(g, -4, 4)};
+    const JointCbfRow row = cbf_asym_row(seen, o, 0.5, m.beta, m.r, m.h_off);
+    if (row.h < 0.0) continue;
+    ++tested;
+    for (int j = 0; j < 8; ++j) {  // true poses within (eps_p, eps_phi), half on the boundary
+      const double rad = j < 4 ? eps_p : eps_p * std::sqrt(uniform(g, 0, 1)), ang = uniform(g, -kPi, kPi);
+      const Pose truth{seen.x + rad * std::cos(ang), seen.y + rad * std::sin(ang),
+                       seen.phi + (j % 2 ? eps_phi : -eps_phi) * (j < 4 ? 1.0 : uniform(g, 0, 1))};
+      const double h = h_asym_def(truth, o.position, beta, r);
+      ST_LOOP_CHECK(fails, h >= -1e-12 * r * r, "h=" << h << " h~=" << row.h);
+    }
+  }
+  CHECK(fails == 0);
+  CHECK(tested > n / 10);
+}
+
+TEST_CASE("safe law: reset accepts every start with e1(0) >= e1_min and any heading; bounds followable") {
+  auto g = st_test::rng(904);
+  const std::size_t n = st_test::scaled(100, 500);
+  int fails = 0;
+  const ControllerParams P = safe_params();
+  Controller c(P);
+  const Sinusoid ref{};
+  for (std::size_t i = 0; i < n; ++i) {
+    const ReferenceSample rs = ref.sample(0.0);
+    const double dist = i % 10 == 0 ? std::exp(uniform(g, std::log(P.e1_min), std::log(0.5)))
+                                    : uniform(g, 0.0, 30.0);
+    const double a = uniform(g, -kPi, kPi);
+    const Pose pose{rs.position.x() - std::max(dist, P.e1_min) * std::cos(a),
+                    rs.position.y() - std::max(dist, P.e1_min) * std::sin(a), uniform(g, -kPi, kPi)};
+    if (tracking_errors(pose, rs.position).e1 < P.e1_min) continue;
+    bool ok = true;
+    try {
+      c.reset(0.0, pose, rs);
+    } catch (const std::exception& ex) {
+      ok = false;
+      ST_LOOP_CHECK(fails, false, "refused: " << ex.what());
+    }
+    if (!ok) continue;
+    c.evaluate(0.0, pose, rs, {});
+    const Diagnostics& d = c.diagnostics();
+    for (int k = 0; k < 2; ++k) {
+      const ErrorSignals& s = d.err[k];
+      ST_LOOP_CHECK(fails, std::abs(s.transform.q) < 1e-9 || (k == 0 && s.e < 0.1 * P.perf_1.rho_inf),
+                    "e" << k + 1 << " not centred: q=" << s.transform.q << " e=" << s.e);
+      ST_LOOP_CHECK(fails, !s.transform.saturated, "saturated");
+    }
+    // No bound shrinks faster than gamma = 0.5 of the error speed the robot can produce.
+    const double v1 = std::max(P.u_max - rs.velocity.norm(), 0.1 * P.u_max);
+    ST_LOOP_CHECK(fails, std::abs(d.err[0].inflexible.e_r_dot) <= 0.5 * v1 * (1 + 1e-12) &&
+                             std::abs(d.err[0].inflexible.e_l_dot) <= 0.5 * v1 * (1 + 1e-12),
+                  "e1 bound rate " << d.err[0].inflexible.e_r_dot);
+    ST_LOOP_CHECK(fails, std::abs(d.err[1].inflexible.e_r_dot) <= 0.5 * P.w_max * (1 + 1e-12) &&
+                             std::abs(d.err[1].inflexible.e_l_dot) <= 0.5 * P.w_max * (1 + 1e-12),
+                  "e2 bound rate " << d.err[1].inflexible.e_r_dot);
+    ST_LOOP_CHECK(fails, (d.status & status::guarantee_lost) == 0, status::to_string(d.status));
+  }
+  CHECK(fails == 0);
+  // Below e1_min it is still refused (phi_d undefined).
+  const ReferenceSample rs = ref.sample(0.0);
+  CHECK_THROWS_AS(c.reset(0.0, Pose{rs.position.x(), rs.position.y(), 0.0}, rs), std::invalid_argument);
+  // The paper and robust presets keep their funnels (perf_1, perf_2 untouched).
+  Controller paper(ControllerParams{});
+  paper.reset(0.0, Pose{-10, -8, kPi / 2}, rs);
+  CHECK(paper.performance(0).rho_0 == 13.0);
+  CHECK(paper.performance(1).mu == 0.2);
+}
+
+namespace {
+
+// zeta_i' from the diagnostics: Lam e' + Lam_r (e_r' + eta_r') + Lam_l (e_l' + eta_l').
+double zeta_dot_from(const ErrorSignals& s) {
+  const Transformed& tr = s.transform;
+  return tr.lam * s.e_dot + tr.lam_r * (s.inflexible.e_r_dot + s.eta_r_dot) +
+         tr.lam_l * (s.inflexible.e_l_dot + s.eta_l_dot);
+}
+double zeta_dot_scale(const ErrorSignals& s) {
+  const Transformed& tr = s.transform;
+  return std::abs(tr.lam * s.e_dot) + std::abs(tr.lam_r * (s.inflexible.e_r_dot + s.eta_r_dot)) +
+         std::abs(tr.lam_l * (s.inflexible.e_l_dot + s.eta_l_dot));
+}
+
+}  // namespace
+
+TEST_CASE("safe law: the absorber makes zeta_i' = -L_i (zeta_i - zeta_ref,i) exactly") {
+  auto g = st_test::rng(905);
+  const std::size_t n = st_test::scaled(20, 2000);
+  int fails = 0;
+  std::size_t filtered = 0, clipped = 0, wide_e2 = 0, fd_checked = 0;
+  ControllerParams P = safe_params();
+  Controller c(P);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Line ref{random_vec(g, -5, 5), random_vec(g, -1, 1)};
+    const ReferenceSample r0 = ref.sample(0.0);
+    const double a = uniform(g, -kPi, kPi), e1 = uniform(g, 0.5, 20.0);
+    const Pose start{r0.position.x() - e1 * std::cos(a), r0.position.y() - e1 * std::sin(a), uniform(g, -kPi, kPi)};
+    c.reset(0.0, start, r0);
+    const double t = uniform(g, 0.0, 5.0);
+    const ReferenceSample rt = ref.sample(t);
+    // A pose near the start, an obstacle in the way, random eta.
+    const Pose pose{start.x + uniform(g, -0.3, 0.3), start.y + uniform(g, -0.3, 0.3), start.phi + uniform(g, -0.3, 0.3)};
+    std::vector<Obstacle> obs;
+    if (st_test::coin(g, 0.7)) {
+      const double sr = uniform(g, 2.0, 4.0), dd = std::sqrt(1.25) * sr * uniform(g, 1.0, 1.3);
+      const double b = pose.phi + uniform(g, -1.2, 1.2);
+      obs.push_back(make_obstacle(pose.position() + dd * Vec2(std::cos(b), std::sin(b)),
+                                  st_test::coin(g) ? Vec2::Zero() : random_vec(g, -0.3, 0.3), sr / 2, sr / 2));
+    }
+    c.set_eta({uniform(g, 0, 2), uniform(g, 0, 2), uniform(g, 0, 1), uniform(g, 0, 1)});
+    const Command cmd = c.evaluate(t, pose, rt, obs);
+    const Diagnostics& d = c.diagnostics();
+    if (cmd.status & (status::zero_command | status::bound_violation | status::e1_floor)) continue;
+    filtered += (cmd.status & status::filter_active) != 0;
+    clipped += (cmd.status & (status::u_saturated | status::w_saturated)) != 0;
+    wide_e2 += std::cos(d.err[1].e) < 0.5;
+    const double z1 = zeta_dot_from(d.err[0]), z2 = zeta_dot_from(d.err[1]);
+    const double x1 = -P.l_1 * (d.err[0].transform.zeta - d.err[0].zeta_ref) + d.err[0].zeta_ref_dot,
+                 x2 = -P.l_2 * (d.err[1].transform.zeta - d.err[1].zeta_ref);
+    ST_LOOP_CHECK(fails, std::abs(z1 - x1) <= 1e-9 * (1 + zeta_dot_scale(d.err[0])), "zeta_1' " << z1 << " vs " << x1);
+    ST_LOOP_CHECK(fails, std::abs(z2 - x2) <= 1e-9 * (1 + zeta_dot_scale(d.err[1])), "zeta_2' " << z2 << " vs " << x2);
+    ST_LOOP_CHECK(fails, d.err[0].sigma_r * d.err[0].sigma_l == 0.0 && d.err[0].sigma_r >= 0 && d.err[0].sigma_l >= 0,
+                  "sigma");
+    // The same by central differences in continuous time: pose moved with the held command,
+    // eta moved with eta' (which contains sigma), zeta re-evaluated.
+    if (i % 4 == 0 && std::isfinite(d.err[0].eta_r_dot + d.err[0].eta_l_dot + d.err[1].eta_r_dot + d.err[1].eta_l_dot)) {
+      const Diagnostics d0 = d;
+      const std::array<double, 4> eta = c.eta();
+      const std::array<double, 4> ed = {d0.err[0].eta_r_dot, d0.err[0].eta_l_dot, d0.err[1].eta_r_dot, d0.err[1].eta_l_dot};
+      double hs = 1e-6;
+      for (std::size_t k = 0; k < 4; ++k)
+        if (ed[k] < 0) hs = std::min(hs, 0.5 * eta[k] / -ed[k]);
+      if (hs < 1e-9) continue;
+      auto zeta_at = [&](double s, int k) {
+        std::array<double, 4> e = eta;
+        for (std::size_t j = 0; j < 4; ++j) e[j] = std::max(0.0, eta[j] + s * ed[j]);
+        c.set_eta(e);
+        std::vector<Obstacle> now = obs;
+        for (Obstacle& o : now) o.position += s * o.velocity;
+        c.evaluate(t + s, integrate_exact(pose, cmd.u, cmd.w, s), ref.sample(t + s), now);
+        return c.diagnostics().err[k].transform.zeta;
+      };
+      for (int k = 0; k < 2; ++k) {
+        const double fd = (zeta_at(hs, k) - zeta_at(-hs, k)) / (2 * hs);
+        const double an = k == 0 ? x1 : x2;
+        const double sc = zeta_dot_scale(d0.err[k]);
+        ST_LOOP_CHECK(fails, std::abs(fd - an) <= 1e-4 * (1 + sc), "fd zeta_" << k + 1 << "' " << fd << " vs " << an);
+      }
+      ++fd_checked;
+      c.set_eta(eta);
+    }
+  }
+  CHECK(fails == 0);
+  CHECK(filtered > n / 20);
+  CHECK(clipped > n / 20);
+  CHECK(wide_e2 > n / 20);
+  CHECK(fd_checked > n / 20);
+}
+
+namespace {
+
+struct LoopStats {
+  std::size_t runs = 0, completed = 0, filter_steps = 0, sigma_steps = 0;
+  double min_clearance = kInf, min_h = kInf;
+};
+
+// One closed-loop run of the safe law with every claim asserted at every step.
+void check_run(const ControllerParams& P, const Trajectory& ref, const std::vector<Obstacle>& obs, const Pose& start,
+               double dt, double t_final, LoopStats& st, int& fails) {
+  SimulationOptions opt;
+  opt.dt = dt;
+  opt.t_final = t_final;
+  opt.stop_on = status::zero_command | status::bound_violation;
+  const SimulationResult r = simulate(P, ref, obs, start, opt);
+  ++st.runs;
+  st.completed += r.completed;
+  ST_LOOP_CHECK(fails, r.completed, "stopped at t=" << r.failure_time << " " << status::to_string(r.failure_status));
+  const std::size_t m = obs.size();
+  for (std::size_t k = 0; k < r.rows(); ++k) {
+    const std::uint32_t s = r.status[k];
+    st.filter_steps += (s & status::filter_active) != 0;
+    st.sigma_steps += r.eta_1r[k] > 0 || r.eta_1l[k] > 0;
+    ST_LOOP_CHECK(fails, (s & status::filter_infeasible) == 0, "infeasible at t=" << r.t[k]);
+    ST_LOOP_CHECK(fails, std::isfinite(r.u[k]) && std::isfinite(r.w[k]), "NaN command");
+    ST_LOOP_CHECK(fails, std::abs(r.u[k]) <= P.u_max && std::abs(r.w[k]) <= P.w_max, "limits");
+    ST_LOOP_CHECK(fails, r.eta_1r[k] >= 0 && r.eta_1l[k] >= 0 && r.eta_2r[k] >= 0 && r.eta_2l[k] >= 0, "eta < 0");
+    ST_LOOP_CHECK(fails, r.e1[k] > r.e1_lower[k] && r.e1[k] < r.e1_upper[k], "e1 outside its funnel at t=" << r.t[k]);
+    ST_LOOP_CHECK(fails, r.e2[k] > r.e2_lower[k] && r.e2[k] < r.e2_upper[k], "e2 outside its funnel at t=" << r.t[k]);
+    const Pose p{r.x[k], r.y[k], r.phi[k]};
+    for (std::size_t j = 0; j < m; ++j) {
+      const Obstacle& o = obs[j];
+      const Vec2 c = o.position_at(r.t[k]);
+      const double sr = o.safe_radius();
+      const double h = h_asym_def(p, c, std::max(o.beta, P.beta_ratio * sr * sr), sr);  // true pose
+      const double clear = (p.position() - c).norm() - sr;
+      st.min_h = std::min(st.min_h, h);
+      st.min_clearance = std::min(st.min_clearance, clear);
+      ST_LOOP_CHECK(fails, h >= 0.0, "h = " << h << " < 0 at t=" << r.t[k] << " obstacle " << j);
+    }
+  }
+}
+
+// Obstacles that block a sinusoid reference: each centre within 0.3-0.95 safe radii of the
+// reference at a time in the run, moving (optionally) so that it is there at that time.
+std::vector<Obstacle> blocking(std::mt19937_64& g, const Sinusoid& ref, int n, double vmax, double t_final) {
+  std::vector<Obstacle> obs;
+  for (int k = 0; k < n; ++k) {
+    for (int tries = 0; tries < 100; ++tries) {
+      const double tc = uniform(g, 15.0, t_final - 10.0);
+      Obstacle o = make_obstacle(Vec2::Zero(), Vec2::Zero(), uniform(g, 1.0, 2.0), uniform(g, 2.0, 3.0));
+      const double a = uniform(g, -kPi, kPi), off = uniform(g, 0.3, 0.95) * o.safe_radius();
+      const Vec2 at = ref.sample(tc).position + off * Vec2(std::cos(a), std::sin(a));
+      const double sp = uniform(g, 0.0, vmax), b = uniform(g, -kPi, kPi);
+      o.velocity = sp * Vec2(std::cos(b), std::sin(b));
+      o.position = at - tc * o.velocity;
+      bool ok = true;  // safe discs stay disjoint over the run
+      for (const Obstacle& q : obs)
+        for (double t = 0; ok && t <= t_final; t += 1.0)
+          ok = (o.position_at(t) - q.position_at(t)).norm() > o.safe_radius() + q.safe_radius();
+      // ... and away from the start
+      ok = ok && (o.position - ref.sample(0).position).norm() > o.safe_radius() + 25.0;
+      if (ok) {
+        obs.push_back(o);
+        break;
+      }
+    }
+  }
+  return obs;
+}
+
+}  // namespace
+
+TEST_CASE("safe law: closed loop on random layouts: h >= 0 on the true pose, errors in funnels, eta >= 0") {
+  auto g = st_test::rng(906);
+  const ControllerParams P = safe_params();
+  LoopStats st;
+  int fails = 0;
+  const int runs = static_cast<int>(std::min<std::size_t>(12, st_test::scaled(10000, 6)));
+  for (int i = 0; i < runs; ++i) {
+    Sinusoid ref;
+    ref.vx = uniform(g, 0.4, 0.6);
+    ref.amplitude = (st_test::coin(g) ? 1 : -1) * uniform(g, 5.0, 12.0);
+    ref.omega = uniform(g, 0.03, 0.07);
+    const double t_final = 120.0;
+    const std::vector<Obstacle> obs = blocking(g, ref, st_test::uniform_int(g, 1, 4), i % 2 ? 0.3 : 0.0, t_final);
+    const double a = uniform(g, -kPi, kPi), e1 = uniform(g, 2.0, 20.0);
+    const Vec2 p0 = ref.sample(0).position;
+    const Pose start{p0.x() - e1 * std::cos(a), p0.y() - e1 * std::sin(a), uniform(g, -kPi, kPi)};
+    const double dt = i % 3 == 0 ? 0.01 : 0.002;
+    check_run(P, ref, obs, start, dt, t_final, st, fails);
+  }
+  CHECK(fails == 0);
+  CHECK(st.completed == st.runs);
+  CHECK(st.filter_steps > 0);
+  CHECK(st.sigma_steps > 0);
+  MESSAGE("safe law: " << st.runs << " runs, min clearance " << st.min_clearance << " m, min h " << st.min_h);
+}
+
+TEST_CASE("safe law: two close static obstacles and a side-on moving one stay feasible and safe") {
+  const ControllerParams P = safe_params();
+  LoopStats st;
+  int fails = 0;
+  // Two safe discs 0.5 m apart across a straight reference (the one-variable filter's
+  // conflicting rows), then an obstacle crossing the path.
+  const Line ref{Vec2(0, 0), Vec2(0.5, 0)};
+  std::vector<Obstacle> obs = {make_obstacle(Vec2(30, 2.2), Vec2::Zero(), 1.5, 0.5),
+                               make_obstacle(Vec2(30, -2.3), Vec2::Zero(), 1.5, 0.5),
+                               make_obstacle(Vec2(60, -15), Vec2(0, 0.3), 1.5, 2.5)};
+  check_run(P, ref, obs, Pose{-12, 3, 2.5}, 0.001, 150.0, st, fails);
+  check_run(P, ref, obs, Pose{-12, 3, 2.5}, 0.02, 150.0, st, fails);
+  CHECK(fails == 0);
+  CHECK(st.filter_steps > 0);
+}

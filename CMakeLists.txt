@@ -80,6 +80,11 @@ target_include_directories(safetrack INTERFACE
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(safetrack INTERFACE Eigen3::Eigen)
 
+# toml++ (the scenario-file reader/writer, include/safetrack/io/): the extension and the bridge.
+if(SAFETRACK_BUILD_BRIDGE OR SAFETRACK_BUILD_PYTHON)
+  include(cmake/tomlplusplus.cmake)
+endif()
+
 if(SAFETRACK_BUILD_BRIDGE)
   add_subdirectory(src)
 endif()

@@ -7,7 +7,7 @@ if(NOT SAFETRACK_BINDING_SOURCES)
 endif()
 
 python_add_library(_core MODULE ${SAFETRACK_BINDING_SOURCES} WITH_SOABI)
-target_link_libraries(_core PRIVATE pybind11::headers safetrack::safetrack)
+target_link_libraries(_core PRIVATE pybind11::headers safetrack::safetrack safetrack_tomlplusplus)
 target_compile_definitions(_core PRIVATE SAFETRACK_VERSION_INFO=${PROJECT_VERSION})
 target_compile_options(_core PRIVATE $<$<NOT:$<CXX_COMPILER_ID:MSVC>>:-O3>)
 set_target_properties(_core PROPERTIES

@@ -19,7 +19,8 @@
 #endif
 
 namespace safetrack_py {
-void wrap_joint_filter(py::module_& m);  // wrap_joint_filter.cpp
+void wrap_joint_filter(py::module_& m);   // wrap_joint_filter.cpp
+void wrap_scenario_file(py::module_& m);  // wrap_scenario_file.cpp
 }  // namespace safetrack_py
 
 SAFETRACK_PY_MODULE(_core, m) {
@@ -37,5 +38,6 @@ SAFETRACK_PY_MODULE(_core, m) {
   safetrack_py::wrap_wheels(m);
   safetrack_py::wrap_simulate(m);
   safetrack_py::wrap_joint_filter(m);
+  safetrack_py::wrap_scenario_file(m);
   m.attr("__version__") = MACRO_STRINGIFY(SAFETRACK_VERSION_INFO);
 }

@@ -34,19 +34,7 @@ if(NOT _safetrack_liblcm)
 endif()
 get_filename_component(SAFETRACK_LCM_LIBDIR "${_safetrack_liblcm}" DIRECTORY)
 
-# ---------------------------------------------------------------------------------- toml++ ---
-# Header-only on purpose: Debian's tomlplusplusConfig.cmake links the shared libtomlplusplus.so,
-# which an installed wheel could not rely on at run time.
-find_path(SAFETRACK_TOMLPP_INCLUDE_DIR NAMES toml++/toml.hpp toml++/toml.h
-          DOC "Directory containing toml++/toml.h(pp) (Debian: libtomlplusplus-dev)")
-if(NOT SAFETRACK_TOMLPP_INCLUDE_DIR)
-  message(FATAL_ERROR
-    "safetrack: SAFETRACK_BUILD_BRIDGE=ON needs toml++ (Debian/Ubuntu: apt-get install "
-    "libtomlplusplus-dev), or set SAFETRACK_TOMLPP_INCLUDE_DIR to the directory containing toml++/.")
-endif()
-add_library(safetrack_tomlplusplus INTERFACE)
-target_include_directories(safetrack_tomlplusplus SYSTEM INTERFACE "${SAFETRACK_TOMLPP_INCLUDE_DIR}")
-target_compile_definitions(safetrack_tomlplusplus INTERFACE TOML_HEADER_ONLY=1 TOML_EXCEPTIONS=1)
+# toml++: target safetrack_tomlplusplus (cmake/tomlplusplus.cmake, included by the top level).
 
 # ------------------------------------------------------------------------ generated types ---
 file(GLOB SAFETRACK_LCM_FILES CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/lcm_types/*.lcm")
@@ -116,7 +104,7 @@ add_library(safetrack_bridge_core STATIC bridge_config.cpp bridge_core.cpp)
 target_include_directories(safetrack_bridge_core PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(safetrack_bridge_core
   PUBLIC safetrack::safetrack safetrack_lcmtypes_cpp
-  PRIVATE safetrack_tomlplusplus)
+  PUBLIC safetrack_tomlplusplus)
 target_compile_features(safetrack_bridge_core PUBLIC cxx_std_17)
 safetrack_warnings(safetrack_bridge_core)
 

@@ -2,11 +2,14 @@
 //! \file bridge_config.hpp
 //! Configuration of safetrack-bridge: one scenario TOML file (the schema of
 //! python/safetrack/data/*.toml, documented in paper.toml) plus the bridge's own reserved
-//! [lcm] table, and command-line overrides.
+//! [lcm] table, and command-line overrides. The scenario part is read (and, for --print-config,
+//! written) by the project's one scenario-file parser, safetrack/io/scenario_file.hpp, the same
+//! one safetrack.scenarios uses: the same files are accepted, with the same messages.
 //!
 //! The bridge reads [scenario] (t0, t_final, dt), [reference], [robot] (name = the robot's mocap
 //! rigid body; wheels: without [robot.wheels] the commands carry the body u, w only), [[obstacles]], [controller] and [presets.<name>]; robot.initial_pose is
-//! checked but not used (the pose comes from motion capture). Its own settings are in [lcm]:
+//! checked (every preset must be able to start there, as in Python) but not used (the pose
+//! comes from motion capture). Its own settings are in [lcm]:
 //!
 //!   [lcm]
 //!   url                = ""          LCM provider URL ("" = LCM's default / $LCM_DEFAULT_URL)

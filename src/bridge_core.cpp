@@ -287,10 +287,14 @@ void BridgeCore::on_obstacle_set(const void* data, std::size_t size, Clock::time
   if (n <= cap) {
     for (int i = 0; i < n; ++i) {
       const wire::ObstacleSample& o = set_scratch_[static_cast<std::size_t>(i)];
-      const bool ok = finite(o.position, 2) && finite(o.velocity, 2) && std::isfinite(o.radius) &&
-                      o.radius > 0.0 && std::isfinite(o.margin) && o.margin >= 0.0 &&
-                      std::isfinite(o.beta) && o.beta >= 0.0;
-      if (!ok) {
+      // The library's one validity check (obstacle.hpp; no allocation).
+      safetrack::Obstacle candidate;
+      candidate.position = safetrack::Vec2(o.position[0], o.position[1]);
+      candidate.velocity = safetrack::Vec2(o.velocity[0], o.velocity[1]);
+      candidate.radius = o.radius;
+      candidate.margin = o.margin;
+      candidate.beta = o.beta;
+      if (!safetrack::obstacle_valid(candidate)) {
         ++counters_.inputs_rejected;
         return;
       }

@@ -114,19 +114,14 @@ inline constexpr auto kControllerParamFields =
     std::tuple_cat(SAFETRACK_CONTROLLER_PARAMS(SAFETRACK_PARAM_FIELD_) std::tuple<>());
 #undef SAFETRACK_PARAM_FIELD_
 
-//! The fields of PerformanceParams (eq. 3). rho_0 must also exceed rho_inf (checked in
-//! validate(): "(rho_inf = ..., inf)"); the band must stay non-empty (delta_r + delta_l > 0).
-inline constexpr auto kPerformanceParamFields = std::make_tuple(
-    Field<PerformanceParams, double>{"rho_0", &PerformanceParams::rho_0, ranges::positive,
-                                     "m or rad", "rho(t0), also > rho_inf"},
-    Field<PerformanceParams, double>{"rho_inf", &PerformanceParams::rho_inf,
-                                     ranges::non_negative, "m or rad", "lim rho(t)"},
-    Field<PerformanceParams, double>{"mu", &PerformanceParams::mu, ranges::positive, "1/s",
-                                     "decay rate mu"},
-    Field<PerformanceParams, double>{"delta_r", &PerformanceParams::delta_r, ranges::unit_closed,
-                                     "-", "delta_r (upper side)"},
-    Field<PerformanceParams, double>{"delta_l", &PerformanceParams::delta_l, ranges::unit_closed,
-                                     "-", "delta_l (lower side)"});
+//! The fields of PerformanceParams (eq. 3), from SAFETRACK_PERFORMANCE_PARAMS
+//! (performance_function.hpp). rho_0 must also exceed rho_inf (checked in validate():
+//! "(rho_inf = ..., inf)"); the band must stay non-empty (delta_r + delta_l > 0).
+#define SAFETRACK_PERF_FIELD_(name, def, range, unit, doc) \
+  std::make_tuple(Field<PerformanceParams, double>{#name, &PerformanceParams::name, ranges::range, unit, doc}),
+inline constexpr auto kPerformanceParamFields =
+    std::tuple_cat(SAFETRACK_PERFORMANCE_PARAMS(SAFETRACK_PERF_FIELD_) std::tuple<>());
+#undef SAFETRACK_PERF_FIELD_
 
 //! Call f(field) for every row of a field table, in order.
 template <class Table, class F>

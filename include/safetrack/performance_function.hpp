@@ -11,13 +11,25 @@
 
 namespace safetrack {
 
-//! Parameters of one error's performance function (eq. 3). Plain struct; validated by Controller.
+// clang-format off
+//! The PerformanceParams table (eq. 3). X(name, default, range, unit, doc), declaration order;
+//! `range` names an Interval of safetrack::ranges (params.hpp), where the table is expanded into
+//! kPerformanceParamFields (validation, bindings, TOML). rho_0 must also exceed rho_inf and the
+//! band must stay non-empty (delta_r + delta_l > 0): checked in validate().
+#define SAFETRACK_PERFORMANCE_PARAMS(X)                                                  \
+  X(rho_0, 1.0, positive, "m or rad", "rho(t0), also > rho_inf")                         \
+  X(rho_inf, 0.1, non_negative, "m or rad", "lim rho(t)")                                \
+  X(mu, 0.2, positive, "1/s", "decay rate mu")                                          \
+  X(delta_r, 0.6, unit_closed, "-", "delta_r (upper side)")                             \
+  X(delta_l, 0.6, unit_closed, "-", "delta_l (lower side)")
+// clang-format on
+
+//! Parameters of one error's performance function (eq. 3): a plain struct generated from
+//! SAFETRACK_PERFORMANCE_PARAMS; validated by Controller.
 struct PerformanceParams {
-  double rho_0 = 1.0;    //!< rho_i(t0) [m or rad], > rho_inf
-  double rho_inf = 0.1;  //!< lim rho_i [m or rad], >= 0
-  double mu = 0.2;       //!< decay rate [1/s], > 0
-  double delta_r = 0.6;  //!< delta_ir in [0, 1] (upper side)
-  double delta_l = 0.6;  //!< delta_il in [0, 1] (lower side)
+#define SAFETRACK_PERF_MEMBER_(name, def, range, unit, doc) double name = def;
+  SAFETRACK_PERFORMANCE_PARAMS(SAFETRACK_PERF_MEMBER_)
+#undef SAFETRACK_PERF_MEMBER_
 };
 
 //! The inflexible bounds of eq. (3) at one instant, with their time derivatives.

@@ -312,3 +312,78 @@ TEST_CASE("config: every [controller] field of the table round-trips and is chec
   CAPTURE(msg);
   CHECK(msg.find("presets.x.kapa_1: unknown key (did you mean \"kappa_1\"?)") != std::string::npos);
 }
+
+// ------------------------------------------------------------- the shared scenario parser ---
+
+#include <safetrack/io/scenario_file.hpp>
+
+namespace {
+bool same_params(const safetrack::ControllerParams& a, const safetrack::ControllerParams& b) {
+  bool ok = true;
+  safetrack::for_each_field(safetrack::kControllerParamFields,
+                            [&](const auto& f) { ok = ok && same(a.*(f.member), b.*(f.member)); });
+  return ok;
+}
+}  // namespace
+
+TEST_CASE("scenario_file: the bridge and the parser read the same scenario") {
+  for (const char* name : {"experiment", "paper"}) {
+    CAPTURE(name);
+    const std::string text = read(kData + name + ".toml");
+    const safetrack::io::ScenarioFile s = safetrack::io::parse_scenario(text, name);
+    const sb::BridgeConfig c = sb::parse_config(text, name);
+    CHECK(s.name == c.scenario_name);
+    CHECK(s.preset_names() == c.presets);
+    CHECK(same_params(*s.preset(c.preset), c.params));
+    REQUIRE(s.obstacles.size() == c.obstacles.size());
+    for (std::size_t k = 0; k < s.obstacles.size(); ++k) {
+      CHECK(s.obstacles[k].position == c.obstacles[k].obstacle.position);
+      CHECK(s.obstacles[k].radius == c.obstacles[k].obstacle.radius);
+    }
+  }
+}
+
+TEST_CASE("scenario_file: write -> read gives the same bits") {
+  const std::string text = read(kData + "experiment.toml");
+  safetrack::io::ScenarioFile s = safetrack::io::parse_scenario(text, "experiment.toml");
+  // Awkward doubles: not short in decimal, tiny, huge, subnormal.
+  safetrack::ControllerParams p = s.presets.back().second;
+  p.kappa_1 = 0.1 + 0.2;
+  p.kappa_2 = 1.0 / 3.0;
+  p.alpha = 1e-300;
+  p.tau_max = 1.7976931348623157e308;
+  p.e1_min = 4.9e-324;
+  p.tau_scale = {0.1, 2.0 / 3.0, 1e-17, 123456789.125};
+  p.u_max = safetrack::kInf;
+  p.perf_1.mu = std::nextafter(0.2, 1.0);
+  s.presets.emplace_back("awkward", p);
+  s.obstacles[0].beta = 0.1 + 0.7;
+  const std::string once = safetrack::io::to_toml_text(safetrack::io::scenario_table(s));
+  const safetrack::io::ScenarioFile back = safetrack::io::parse_scenario(once, "back.toml");
+  REQUIRE(back.presets.size() == s.presets.size());
+  for (std::size_t i = 0; i < s.presets.size(); ++i) {
+    CAPTURE(s.presets[i].first);
+    CHECK(back.presets[i].first == s.presets[i].first);
+    CHECK(same_params(back.presets[i].second, s.presets[i].second));
+  }
+  CHECK(back.obstacles[0].beta == s.obstacles[0].beta);
+  CHECK(back.t_final == s.t_final);
+  CHECK(back.dt == s.dt);
+  CHECK(back.initial_pose == s.initial_pose);
+  CHECK(back.mecanum.radius == s.mecanum.radius);
+  CHECK(once.find("u_max = \"inf\"") != std::string::npos);  // the reader's spelling of no limit
+  // The same text again (the writer is deterministic).
+  CHECK(safetrack::io::to_toml_text(safetrack::io::scenario_table(back)) == once);
+#if defined(TOML_FLOAT_CHARCONV) && TOML_FLOAT_CHARCONV
+  CHECK(once.find("0.30000000000000004") != std::string::npos);  // shortest round trip
+  CHECK(once.find("dt = 0.01\n") != std::string::npos);
+#endif
+}
+
+TEST_CASE("scenario_file: did you mean") {
+  using safetrack::io::closest_match;
+  CHECK(closest_match("kapa_1", {"kappa_1", "kappa_2", "l_1"}) == "kappa_1");
+  CHECK(closest_match("propsed", {"proposed", "inflexible", "no_filter"}) == "proposed");
+  CHECK(closest_match("omni", {"mecanum", "differential"}).empty());
+  CHECK(closest_match("x", {}).empty());
+}

@@ -1,14 +1,17 @@
 """Campaign benchmarks (issue 8 targets); prints the figures.
 
-    .venv/bin/python benchmarks/bench_campaign.py [--runs 1000] [--overhead-runs 40]
+    .venv/bin/python benchmarks/bench_campaign.py [--runs 1000] [--overhead-runs 100] [--rounds 3]
         [--dask-tasks 400] [--skip-1000]
 
 1. sensed vs clean simulate(): the paper scenario (robust preset, 300 s at 1 ms) with noise
-   2 mm / 0.2 deg and a 3-step delay against the clean run, median of 5 (target: within 10 %);
-2. engine overhead: N runs of `static` timed as bare simulate() calls in one process, against
-   the same runs through the campaign (sampling, metrics, pool, parquet) with 1 and 2 local
-   workers: overhead = wall(2 workers) / (sum of bare / 2) - 1 (target <= 5 %), speed-up
-   wall(1) / wall(2) (target >= 1.8); the same in CPU time (independent of other jobs);
+   2 mm / 0.2 deg and a 3-step delay against the clean run, fastest of 9 interleaved (target:
+   within 10 %);
+2. engine overhead: N runs of `static` timed as bare simulate() calls in one process and split
+   over two plain processes (what the cores give without any engine), against the same runs
+   through the campaign (sampling, metrics, pool, parquet) with 1 and 2 local workers, fastest
+   of R interleaved rounds: overhead = wall(2 workers) / wall(bare, 2 processes) - 1 (target
+   <= 5 %), speed-up wall(1) / wall(2) (target >= 1.8); the CPU time of the 1-worker campaign
+   against the bare runs, and the share of the per-run metrics;
 3. dask: per-task overhead of a LocalCluster (2 workers) on empty tasks, and the same N runs
    through --engine dask; what that overhead means for 100 workers;
 4. 1000 runs of `static` with 2 local workers (target <= 180 s).
@@ -17,6 +20,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import platform
 import statistics
@@ -52,21 +56,23 @@ def bench_sensing() -> None:
     def sensed() -> None:
         _core.simulate(*args, t_final=300.0, dt=1e-3, stop_on=0, sensing=sp)
 
-    # interleaved medians, to share the machine's load between the two
+    # interleaved, to share the machine's load between the two; the fastest of 9 each (the
+    # least disturbed run: a single run's time on this VM varies by +-10 %)
     tc, ts = [], []
-    for _ in range(5):
+    for _ in range(9):
         tc.append(_median_time(clean, 1))
         ts.append(_median_time(sensed, 1))
-    c, s = statistics.median(tc), statistics.median(ts)
+    c, s = min(tc), min(ts)
     print(f"[sensing] simulate() paper/robust 300 s at 1 ms (300,000 steps, stop_on=0): clean "
           f"{c:.3f} s, sensed (2 mm / 0.2 deg, delay 3 steps) {s:.3f} s: {100 * (s / c - 1):+.1f} "
           "% (target <= +10 %)")
 
 
-def bare_times(n: int) -> list[float]:
+def bare_times(n: int, start: int = 0, step: int = 1) -> list[float]:
+    """simulate() alone (no sampling, metrics or engine) of runs start, start + step, ..."""
     fam = load_families("static")[0]
     times = []
-    for i in range(n):
+    for i in range(start, n, step):
         spec = sample_run(fam, 1, i)
         params = preset_params(spec.scale, "robust")
         obs = [o.to_core() for o in spec.obstacles]
@@ -89,18 +95,42 @@ def campaign_wall(n: int, workers: int, engine: str = "local") -> float:
         return time.perf_counter() - t
 
 
-def bench_engines(n: int) -> float:
-    bare = bare_times(n)
-    total = sum(bare)
-    w1 = campaign_wall(n, 1)
-    w2 = campaign_wall(n, 2)
-    print(f"[engine] {n} runs of static: bare simulate() {total:.2f} s in one process "
-          f"({1000 * total / n:.0f} ms per run)")
+def _bare_half(args: tuple[int, int]) -> float:
+    return sum(bare_times(args[0], args[1], 2))
+
+
+def bare_two_processes(n: int) -> float:
+    """Wall time of the same n bare simulate() calls split over two plain processes (even and
+    odd indices): what 2 cores give without any engine, memory-bandwidth sharing included."""
+    import concurrent.futures as cf
+    import multiprocessing as mp
+
+    with cf.ProcessPoolExecutor(2, mp_context=mp.get_context("forkserver")) as ex:
+        list(ex.map(abs, range(2)))  # start both processes before the clock
+        t = time.perf_counter()
+        list(ex.map(_bare_half, [(n, 0), (n, 1)]))
+        return time.perf_counter() - t
+
+
+def bench_engines(n: int, rounds: int) -> float:
+    """Wall times, interleaved over `rounds` rounds and the fastest of each kept (this VM's
+    speed drifts by +-20 % over minutes, so that back-to-back single timings mislead)."""
+    total = bare2 = w1 = w2 = math.inf
+    for _ in range(rounds):
+        total = min(total, sum(bare_times(n)))
+        bare2 = min(bare2, bare_two_processes(n))
+        w1 = min(w1, campaign_wall(n, 1))
+        w2 = min(w2, campaign_wall(n, 2))
+    print(f"[engine] {n} runs of static, fastest of {rounds} interleaved rounds: bare simulate() "
+          f"{total:.2f} s in one process ({1000 * total / n:.0f} ms per run), {bare2:.2f} s "
+          f"split over two plain processes ({total / bare2:.2f}x: what 2 cores give with no "
+          "engine)")
     print(f"[engine] local, 1 worker: {w1:.2f} s: overhead {100 * (w1 / total - 1):+.1f} % "
           "(sampling, metrics, parquet; in process)")
-    print(f"[engine] local, 2 workers: {w2:.2f} s: overhead {100 * (w2 / (total / 2) - 1):+.1f} "
-          f"% over sum(bare) / 2 (target <= 5 %); speed-up 1 -> 2 workers {w1 / w2:.2f}x "
-          "(target >= 1.8x)")
+    print(f"[engine] local, 2 workers: {w2:.2f} s: overhead {100 * (w2 / bare2 - 1):+.1f} % "
+          f"over the bare runs on 2 processes (target <= 5 %), {100 * (w2 / (total / 2) - 1):+.1f}"
+          f" % over sum(bare) / 2; speed-up 1 -> 2 workers {w1 / w2:.2f}x (target >= 1.8x; "
+          f"bare: {total / bare2:.2f}x)")
     return total / n
 
 
@@ -130,7 +160,7 @@ def bench_cpu(n: int) -> None:
         met_cpu += time.process_time() - c
     print(f"[cpu] metrics of a static run: {100 * met_cpu / sim_cpu:.1f} % of its simulation "
           "CPU time (10 runs)")
-    for workers in (1, 2):
+    for workers in (1,):  # a pool's workers are the forkserver's children, not ours
         with tempfile.TemporaryDirectory() as d:
             r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             s0 = resource.getrusage(resource.RUSAGE_SELF)
@@ -181,7 +211,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", type=int, default=1000)
-    ap.add_argument("--overhead-runs", type=int, default=40)
+    ap.add_argument("--overhead-runs", type=int, default=100)
+    ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--dask-tasks", type=int, default=400)
     ap.add_argument("--skip-1000", action="store_true")
     args = ap.parse_args()
@@ -190,7 +221,7 @@ def main() -> None:
           f"numpy {np.__version__}")
     bench_sensing()
     bench_cpu(args.overhead_runs)
-    mean_run = bench_engines(args.overhead_runs)
+    mean_run = bench_engines(args.overhead_runs, args.rounds)
     bench_dask(args.overhead_runs, args.dask_tasks, mean_run)
     if not args.skip_1000:
         bench_1000(args.runs)

@@ -357,3 +357,21 @@ def test_lab_commands_report_bad_paths_in_one_line(tmp_path: Path) -> None:
     assert proc.returncode == 2, proc.stderr
     last = proc.stderr.rstrip().splitlines()[-1]
     assert last.startswith("error: ") and "Traceback" not in proc.stderr
+
+
+def test_lab_module_runs_without_a_runpy_warning() -> None:
+    """``python -m safetrack.cli.lab`` imports the lab module once (as ``__main__``): the
+    package does not import it beforehand, so runpy has nothing to warn about."""
+    proc = subprocess.run([sys.executable, "-W", "error::RuntimeWarning", "-m",
+                           "safetrack.cli.lab", "--help"],
+                          capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert "RuntimeWarning" not in proc.stderr and "usage:" in proc.stdout
+
+
+def test_console_entry_point_is_the_function() -> None:
+    """``safetrack = safetrack.cli:main`` resolves to the function, not the submodule."""
+    import safetrack.cli as cli
+
+    assert callable(cli.main) and cli.main.__module__ == "safetrack.cli.main"
+    assert callable(cli.build_parser)

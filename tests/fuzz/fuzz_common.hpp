@@ -6,6 +6,8 @@
 #include <cstring>
 #include <string>
 
+#include "../common/experiment_scenario.hpp"
+
 namespace fuzz {
 
 //! Consumes the fuzz input front to back; past the end every read returns 0.
@@ -45,59 +47,25 @@ class Bytes {
   std::size_t pos_ = 0;
 };
 
-inline const char* scenario_toml() {
-  return R"(
-[scenario]
-name = "fuzz"
-t0 = 0.0
-t_final = 45.0
-dt = 0.01
-
-[reference]
-type = "line"
-start = [0.4, -0.2]
-velocity = [0.0, 0.08]
-
-[robot]
-name = "robot"
-initial_pose = [0.0, -0.5, 1.5707963267948966]
-
-[robot.wheels]
-type = "mecanum"
-lx = 0.1
-ly = 0.1
-radius = 0.04
-max_wheel_speed = 25.0
-
-[[obstacles]]
-name = "post"
-position = [0.5, 1.2]
-radius = 0.12
-margin = 0.18
-beta = 0.0056
-
+//! The experiment scenario of the unit tests, with a second obstacle ("walker") tracked over LCM.
+inline const std::string& scenario_toml() {
+  static const std::string text = safetrack_test::experiment_scenario_toml(
+                                      "fuzz", R"(
 [[obstacles]]
 name = "walker"
 position = [0.0, 0.0]
 radius = 0.1
 margin = 0.1
 beta = 0.005
-
-[controller]
-perf_1 = { rho_0 = 0.5, rho_inf = 0.05, mu = 0.2, delta_r = 0.6, delta_l = 0.2 }
-perf_2 = { rho_0 = 1.0, rho_inf = 0.1, mu = 0.2, delta_r = 0.6, delta_l = 0.6 }
-tau_scale = [0.25, 0.0, 1.0, 1.0]
-iota = 12.0
-tau_max = 2.0
-u_max = 0.4
-w_max = 2.0
-max_obstacles = 8
-
+)",
+                                      "max_obstacles = 8\n") +
+                                  R"(
 [lcm]
 tracked_obstacles = ["walker"]
 reference_source = "stream"
 max_bodies = 8
 )";
+  return text;
 }
 
 }  // namespace fuzz

@@ -4,6 +4,7 @@
 
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -11,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "../../common/experiment_scenario.hpp"
 #include "bridge_config.hpp"
 #include "bridge_core.hpp"
 #include "safetrack_msgs/controller_status_t.hpp"
@@ -108,45 +110,7 @@ class FakeTransport : public sb::Transport {
 //! The experiment scenario (line reference, one static obstacle, mecanum wheels) with `lcm`
 //! appended to its [lcm] table and `extra` appended to the document.
 inline std::string scenario_toml(const std::string& lcm = "", const std::string& extra = "") {
-  return R"(
-[scenario]
-name = "test"
-t0 = 0.0
-t_final = 45.0
-dt = 0.01
-
-[reference]
-type = "line"
-start = [0.4, -0.2]
-velocity = [0.0, 0.08]
-
-[robot]
-name = "robot"
-initial_pose = [0.0, -0.5, 1.5707963267948966]
-
-[robot.wheels]
-type = "mecanum"
-lx = 0.1
-ly = 0.1
-radius = 0.04
-max_wheel_speed = 25.0
-
-[[obstacles]]
-name = "post"
-position = [0.5, 1.2]
-radius = 0.12
-margin = 0.18
-beta = 0.0056
-
-[controller]
-perf_1 = { rho_0 = 0.5, rho_inf = 0.05, mu = 0.2, delta_r = 0.6, delta_l = 0.2 }
-perf_2 = { rho_0 = 1.0, rho_inf = 0.1, mu = 0.2, delta_r = 0.6, delta_l = 0.6 }
-tau_scale = [0.25, 0.0, 1.0, 1.0]
-iota = 12.0
-tau_max = 2.0
-u_max = 0.4
-w_max = 2.0
-
+  return safetrack_test::experiment_scenario_toml("test") + R"(
 [presets.slow]
 perf_1 = { mu = 0.1 }
 u_max = 0.2
@@ -156,6 +120,33 @@ u_max = 0.2
 inline sb::BridgeConfig config(const std::string& lcm = "", const std::string& extra = "") {
   return sb::parse_config(scenario_toml(lcm, extra), "test.toml");
 }
+
+constexpr double kHalfPi = 1.5707963267948966;
+
+//! The bridge bits (upper half) of a command's status word.
+inline std::uint32_t bridge_bits(std::int32_t status) {
+  return static_cast<std::uint32_t>(status) >> sb::kBridgeShift;
+}
+
+//! A BridgeCore on a FakeTransport whose clock the test drives; started at construction.
+struct CoreRig {
+  sb::BridgeConfig cfg;
+  FakeTransport tr;
+  sb::BridgeCore core;
+  explicit CoreRig(const std::string& lcm = "", const std::string& extra = "")
+      : cfg(config(lcm, extra)), core(cfg, tr) {
+    core.start(tr.clock);
+  }
+  //! Runs the core's timers up to `d` from now.
+  void advance(sb::Clock::duration d) {
+    const auto end = tr.clock + d;
+    while (core.next_deadline() <= end) {
+      tr.clock = std::max(tr.clock, core.next_deadline());
+      core.on_timer(tr.clock);
+    }
+    tr.clock = end;
+  }
+};
 
 //! utime [us] of sample k at 100 Hz, from an arbitrary mocap epoch.
 inline std::int64_t utime_at(int k) { return 1'700'000'000'000'000LL + 10'000LL * k; }

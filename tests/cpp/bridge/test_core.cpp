@@ -12,32 +12,18 @@ namespace sb = safetrack_bridge;
 namespace bs = safetrack_bridge::bridge_status;
 using bt::encode;
 using bt::utime_at;
+using bt::bridge_bits;
+using bt::kHalfPi;
 using std::chrono::milliseconds;
 
 namespace {
 
-constexpr double kHalfPi = 1.5707963267948966;
 
-std::uint32_t bridge_bits(std::int32_t status) { return static_cast<std::uint32_t>(status) >> sb::kBridgeShift; }
 std::uint32_t controller_bits(std::int32_t status) { return static_cast<std::uint32_t>(status) & 0xffffu; }
 
 //! A core with its transport; feeds robot poses at 100 Hz on the fake clock.
-struct Rig {
-  sb::BridgeConfig cfg;
-  bt::FakeTransport tr;
-  sb::BridgeCore core;
-  explicit Rig(const std::string& lcm = "", const std::string& extra = "")
-      : cfg(bt::config(lcm, extra)), core(cfg, tr) {
-    core.start(tr.clock);
-  }
-  void advance(sb::Clock::duration d) {
-    const auto end = tr.clock + d;
-    while (core.next_deadline() <= end) {
-      tr.clock = std::max(tr.clock, core.next_deadline());
-      core.on_timer(tr.clock);
-    }
-    tr.clock = end;
-  }
+struct Rig : bt::CoreRig {
+  using CoreRig::CoreRig;
   void send_frame(const safetrack_msgs::mocap_frame_t& f) {
     const auto b = encode(f);
     core.on_mocap_frame(b.data(), b.size(), tr.clock);

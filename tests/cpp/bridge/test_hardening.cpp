@@ -13,36 +13,21 @@
 namespace sb = safetrack_bridge;
 namespace bs = safetrack_bridge::bridge_status;
 using bt::encode;
+using bt::bridge_bits;
+using bt::kHalfPi;
 using std::chrono::milliseconds;
 
 namespace {
 
-constexpr double kHalfPi = 1.5707963267948966;
 constexpr std::int64_t kT0 = 1'700'000'000'000'000LL;  // mocap epoch [us]
 constexpr std::int64_t kMax = std::numeric_limits<std::int64_t>::max();
 constexpr std::int64_t kMin = std::numeric_limits<std::int64_t>::min();
 
-std::uint32_t bridge_bits(std::int32_t status) { return static_cast<std::uint32_t>(status) >> sb::kBridgeShift; }
 
 //! A core fed with 100 Hz frames whose seq is +1 per frame and whose clock we control.
-struct Rig {
-  sb::BridgeConfig cfg;
-  bt::FakeTransport tr;
-  sb::BridgeCore core;
+struct Rig : bt::CoreRig {
   std::int64_t seq = 0;
-  explicit Rig(const std::string& lcm = "", const std::string& extra = "")
-      : cfg(bt::config(lcm, extra)), core(cfg, tr) {
-    tr.keep_logs = true;
-    core.start(tr.clock);
-  }
-  void advance(sb::Clock::duration d) {
-    const auto end = tr.clock + d;
-    while (core.next_deadline() <= end) {
-      tr.clock = std::max(tr.clock, core.next_deadline());
-      core.on_timer(tr.clock);
-    }
-    tr.clock = end;
-  }
+  using CoreRig::CoreRig;
   //! One robot frame with utime `utime` and seq `s` (default: the next seq).
   void frame(std::int64_t utime, double x = 0.0, double y = -0.5, std::int64_t s = -1) {
     seq = s >= 0 ? s : seq + 1;

@@ -112,9 +112,10 @@ void wrap_scenario_file(py::module_& m) {
       "through toml++; reads back to the same bits.");
   m.def(
       "closest_match",
-      [](const std::string& word, const std::vector<std::string>& candidates) -> py::object {
-        const std::string best = io::closest_match(word, candidates);
-        return best.empty() ? py::object(py::none()) : py::object(py::str(best));
+      [](const std::string& word, const std::vector<std::string>& candidates) -> std::optional<std::string> {
+        std::string best = io::closest_match(word, candidates);
+        if (best.empty()) return std::nullopt;
+        return best;
       },
       py::arg("word"), py::arg("candidates"),
       "The candidate closest to word (fewest edits, within max(1, len / 3)), or None: the "

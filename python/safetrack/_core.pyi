@@ -40,6 +40,7 @@ __all__: list[str] = [
     "PerformanceParams",
     "ResetReport",
     "SampledTrajectory",
+    "ScenarioError",
     "SensorModel",
     "SensorParams",
     "SimulationResult",
@@ -56,6 +57,8 @@ __all__: list[str] = [
     "cbf_joint_row",
     "cbf_joint_rows",
     "cbf_row",
+    "closest_match",
+    "controller_toml",
     "e1_dot",
     "eta_rate",
     "eta_step_exact",
@@ -65,6 +68,7 @@ __all__: list[str] = [
     "initial_sign",
     "integrate_exact",
     "integrate_rk4",
+    "parse_scenario_text",
     "performance_rho",
     "phi_d_dot",
     "proximity_tau",
@@ -2793,6 +2797,11 @@ class JointFilter:
         the validated configuration
         """
 
+class ScenarioError(ValueError):
+    """
+    A scenario file (or name) is invalid; the message names the file and the key path.
+    """
+
 def auxiliary_gains(
     e: typing.SupportsFloat | typing.SupportsIndex,
     ebar_r: typing.SupportsFloat | typing.SupportsIndex,
@@ -2852,6 +2861,16 @@ def cbf_row(
 ) -> CbfRow:
     """
     CBF (9) and the row A w <= b of QP (11) for the robot at pose moving with surge u [m/s] (the obstacle's position is its current centre); alpha [1/s].
+    """
+
+def closest_match(word: str, candidates: collections.abc.Sequence[str]) -> str | None:
+    """
+    The candidate closest to word (fewest edits, within max(1, len / 3)), or None: the did-you-mean of scenario files, the bridge and the CLI.
+    """
+
+def controller_toml(params: ControllerParams, table: str = "controller") -> str:
+    """
+    params as the TOML table [table] (e.g. 'presets.robust') with every field, written through toml++; reads back to the same bits.
     """
 
 def e1_dot(
@@ -2942,6 +2961,13 @@ def integrate_rk4(
 ) -> numpy.typing.NDArray[numpy.float64]:
     """
     One RK4 step of eq. (1) with (u [m/s], w [rad/s]) held over dt [s]; pose [x, y, phi] -> ndarray (3,).
+    """
+
+def parse_scenario_text(
+    text: str, source: str, reserved: collections.abc.Sequence[str] = ["lcm", "bridge"]
+) -> dict:
+    """
+    Parse and validate the text of a scenario file (io/scenario_file.hpp; schema in data/paper.toml): a dict with name, description, t0, t_final, dt, reference, reference_type, robot_name, initial_pose, wheels, obstacles, obstacle_names, presets (name -> ControllerParams, 'paper' first) and extra (the top-level tables named in reserved, as read, unvalidated). Raises ScenarioError naming `source` and the key path.
     """
 
 def performance_rho(

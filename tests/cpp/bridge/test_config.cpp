@@ -145,9 +145,9 @@ name = "s"
 t_final = 10.0
 dt = 0.01
 [robot]
-initial_pose = [0.0, 0.0, 0.0]
+initial_pose = [-10.0, 0.0, -0.8]
 [controller]
-)";
+)";  // a start every preset admits (10 m behind p_d(0), e2 inside its funnel): checked as in Python
   sb::BridgeConfig c = sb::parse_config(head + R"(
 [reference]
 type = "sampled"
@@ -361,10 +361,10 @@ TEST_CASE("scenario_file: write -> read gives the same bits") {
   const std::string once = safetrack::io::to_toml_text(safetrack::io::scenario_table(s));
   const safetrack::io::ScenarioFile back = safetrack::io::parse_scenario(once, "back.toml");
   REQUIRE(back.presets.size() == s.presets.size());
-  for (std::size_t i = 0; i < s.presets.size(); ++i) {
-    CAPTURE(s.presets[i].first);
-    CHECK(back.presets[i].first == s.presets[i].first);
-    CHECK(same_params(back.presets[i].second, s.presets[i].second));
+  for (const auto& p : s.presets) {
+    CAPTURE(p.first);
+    REQUIRE(back.preset(p.first) != nullptr);
+    CHECK(same_params(*back.preset(p.first), p.second));
   }
   CHECK(back.obstacles[0].beta == s.obstacles[0].beta);
   CHECK(back.t_final == s.t_final);

@@ -1,8 +1,10 @@
 #pragma once
 //! \file common.hpp
-//! Shared pieces of the safetrack Python bindings: fast argument casters for poses and 2-vectors
-//! (numpy arrays or sequences), a caster for obstacle sequences, value-type helpers (repr, pickle,
-//! ==) and the wrap_X declarations called from module.cpp.
+//! Shared pieces of the safetrack Python bindings: array-like and obstacle-sequence arguments
+//! converted inside the bound functions with the argument's name (as_pose, as_vec2, as_doubles,
+//! as_vector, as_obstacles: a wrong shape is a TypeError, a non-finite value where it is refused
+//! a ValueError, both naming the function and the argument), the pose caster, value-type
+//! helpers (repr, pickle, ==) and the wrap_X declarations called from module.cpp.
 
 #include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
@@ -12,6 +14,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <iterator>
 #include <optional>
@@ -30,22 +33,10 @@ namespace safetrack_py {
 
 using safetrack::Vec2;
 
-//! A 2-vector argument: any array-like of two numbers (ndarray, list, tuple).
-struct Vec2In {
-  Vec2 v = Vec2::Zero();
-  operator const Vec2&() const { return v; }  // NOLINT(implicit)
-};
-
 //! A sequence of Obstacle objects (list, tuple, any sequence) or None, copied contiguously.
 struct ObstaclesIn {
   std::vector<safetrack::Obstacle> v;
   safetrack::Span<safetrack::Obstacle> span() const { return {v.data(), v.size()}; }
-};
-
-//! N doubles given as any array-like (ndarray, list, tuple).
-template <std::size_t N>
-struct DoublesIn {
-  std::array<double, N> v{};
 };
 
 //! A reference trajectory argument: a Trajectory or any of the types it holds.
@@ -106,6 +97,103 @@ inline bool load_doubles(py::handle src, bool convert, double* out, std::size_t 
   auto r = arr.unchecked<1>();
   for (std::size_t i = 0; i < n; ++i) out[i] = r(static_cast<py::ssize_t>(i));
   return true;
+}
+
+//! An array-like argument as given (any object; typed numpy.typing.ArrayLike in the stubs). The
+//! bound function converts it with as_pose / as_vec2 / as_doubles, which know the function's
+//! and the argument's names: a global caster cannot, and pybind11's "incompatible function
+//! arguments" names neither.
+struct ArrayLike {
+  py::object obj;
+};
+
+//! Whether a converted argument must be finite (ValueError otherwise). Functions whose contract
+//! reports non-finite input another way (Controller.step / evaluate: the invalid_input status;
+//! the pure math functions: NaN in, NaN out) take any values.
+enum class Finite { any, required };
+
+//! An obstacle-sequence argument as given, converted by as_obstacles (named errors). The stub
+//! type is Sequence[Obstacle], with "| None" when None (no obstacles) is allowed.
+template <bool AllowNone>
+struct ObstaclesArg {
+  py::object obj;
+};
+
+//! What was passed, for an error message: "shape (2,)", "shape (3, 1)", "str", "None".
+inline std::string describe_array_like(py::handle h) {
+  PyObject* o = h.ptr();
+  if (o == nullptr || o == Py_None) return "None";
+  if (!PyUnicode_Check(o) && !PyBytes_Check(o)) {
+    auto arr = py::array_t<double, py::array::forcecast>::ensure(h);
+    if (arr && arr.ndim() > 0) {
+      std::string s = "shape (";
+      for (py::ssize_t i = 0; i < arr.ndim(); ++i)
+        s += std::to_string(arr.shape(i)) + (arr.ndim() == 1 ? "," : i + 1 < arr.ndim() ? ", " : "");
+      return s + ")";
+    }
+    PyErr_Clear();
+  }
+  return py::str(py::type::handle_of(h).attr("__name__")).cast<std::string>();
+}
+
+//! Convert an array-like argument to n doubles: TypeError for a wrong shape or type, ValueError
+//! for a non-finite value when `finite` is required; both name the function and the argument:
+//! "simulate(): initial_pose must be a sequence of 3 finite numbers (x, y, phi), got shape (2,)".
+//! `components` names the entries, e.g. "(x, y, phi)" (may be empty).
+inline void load_named(py::handle h, double* out, std::size_t n, const char* fn, const char* name,
+                       const char* components, Finite finite) {
+  const bool need_finite = finite == Finite::required;
+  const auto expected = [&]() {
+    std::string s = std::string(fn) + ": " + name + " must be a sequence of " + std::to_string(n) +
+                    (need_finite ? " finite numbers" : " numbers");
+    if (components != nullptr && *components != '\0') s += std::string(" ") + components;
+    return s;
+  };
+  if (!load_doubles(h, true, out, n)) throw py::type_error(expected() + ", got " + describe_array_like(h));
+  if (!need_finite) return;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (std::isfinite(out[i])) continue;
+    std::string got = "[";
+    for (std::size_t k = 0; k < n; ++k)
+      got += (k ? ", " : "") + py::repr(py::float_(out[k])).cast<std::string>();
+    throw py::value_error(expected() + ", got " + got + "]");
+  }
+}
+
+inline safetrack::Pose as_pose(const ArrayLike& a, const char* fn, const char* name,
+                               Finite finite = Finite::required) {
+  double v[3];
+  load_named(a.obj, v, 3, fn, name, "(x, y, phi)", finite);
+  return safetrack::Pose{v[0], v[1], v[2]};
+}
+
+inline Vec2 as_vec2(const ArrayLike& a, const char* fn, const char* name,
+                    Finite finite = Finite::required) {
+  double v[2];
+  load_named(a.obj, v, 2, fn, name, "", finite);
+  return Vec2(v[0], v[1]);
+}
+
+template <std::size_t N>
+std::array<double, N> as_doubles(const ArrayLike& a, const char* fn, const char* name,
+                                 const char* components, Finite finite = Finite::required) {
+  std::array<double, N> v{};
+  load_named(a.obj, v.data(), N, fn, name, components, finite);
+  return v;
+}
+
+//! A 1-D float array argument (any array-like; a contiguous copy when needed): TypeError naming
+//! the argument otherwise.
+using ContiguousArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+inline ContiguousArray as_vector(const py::object& a, const char* fn, const char* name) {
+  PyObject* o = a.ptr();
+  if (o != Py_None && !PyUnicode_Check(o) && !PyBytes_Check(o)) {
+    ContiguousArray arr = ContiguousArray::ensure(a);
+    if (arr && arr.ndim() == 1) return arr;
+    if (!arr) PyErr_Clear();
+  }
+  throw py::type_error(std::string(fn) + ": " + name + " must be a 1-D sequence of numbers, got " +
+                       describe_array_like(a));
 }
 
 inline py::array_t<double> to_array(std::initializer_list<double> values) {
@@ -189,14 +277,33 @@ Field<T, M> field(const char* name, M T::*ptr, const char* doc) {
   return {name, ptr, doc};
 }
 
+//! One read-write attribute; a 2-vector (Eigen) member is set from any array-like of 2 numbers,
+//! with an error naming the attribute ("Obstacle.position: position must be ...").
+template <class T, class M>
+void def_field(py::class_<T>& cls, const std::string& type_name, const Field<T, M>& f) {
+  if constexpr (std::is_same_v<M, Vec2>) {
+    const auto pm = f.ptr;
+    const std::string fn = type_name + "." + f.name;
+    const std::string name = f.name;
+    cls.def_property(
+        f.name, [pm](const T& self) -> const Vec2& { return self.*pm; },
+        [pm, fn, name](T& self, const ArrayLike& v) {
+          self.*pm = as_vec2(v, fn.c_str(), name.c_str(), Finite::any);
+        },
+        f.doc);
+  } else {
+    cls.def_readwrite(f.name, f.ptr, f.doc);
+  }
+}
+
 //! Read-write fields plus __repr__ (every field), __eq__, __copy__/__deepcopy__ and pickle
 //! (a tuple of the fields in declaration order) for a plain struct T.
 //! With Repr = false the caller defines its own __repr__ (a second def would only add an
 //! overload that is never reached).
 template <bool Repr = true, class T, class... M>
 void def_value_type(py::class_<T>& cls, const char* type_name, Field<T, M>... fs) {
-  (cls.def_readwrite(fs.name, fs.ptr, fs.doc), ...);
   const std::string tname = type_name;
+  (def_field(cls, tname, fs), ...);
   if constexpr (Repr) cls.def(
       "__repr__",
       [tname, fs...](const T& self) {
@@ -320,6 +427,29 @@ struct type_caster<safetrack::Pose> {
 };
 
 template <>
+struct type_caster<safetrack_py::ArrayLike> {
+  PYBIND11_TYPE_CASTER(safetrack_py::ArrayLike, const_name("numpy.typing.ArrayLike"));
+  bool load(handle src, bool) {
+    if (!src) return false;
+    value.obj = reinterpret_borrow<object>(src);
+    return true;
+  }
+};
+
+template <bool AllowNone>
+struct type_caster<safetrack_py::ObstaclesArg<AllowNone>> {
+  PYBIND11_TYPE_CASTER(safetrack_py::ObstaclesArg<AllowNone>,
+                       const_name("collections.abc.Sequence[") +
+                           make_caster<safetrack::Obstacle>::name + const_name("]") +
+                           const_name<AllowNone>(" | None", ""));
+  bool load(handle src, bool) {
+    if (!src) return false;
+    value.obj = reinterpret_borrow<object>(src);
+    return true;
+  }
+};
+
+template <>
 struct type_caster<safetrack_py::EqResult> {
   PYBIND11_TYPE_CASTER(safetrack_py::EqResult, const_name("bool"));
   bool load(handle, bool) { return false; }
@@ -327,25 +457,6 @@ struct type_caster<safetrack_py::EqResult> {
     PyObject* o = r.value == 2 ? Py_NotImplemented : (r.value ? Py_True : Py_False);
     Py_INCREF(o);
     return o;
-  }
-};
-
-template <>
-struct type_caster<safetrack_py::Vec2In> {
-  PYBIND11_TYPE_CASTER(safetrack_py::Vec2In, const_name("numpy.typing.ArrayLike"));
-  bool load(handle src, bool convert) {
-    double v[2];
-    if (!safetrack_py::load_doubles(src, convert, v, 2)) return false;
-    value.v = safetrack::Vec2(v[0], v[1]);
-    return true;
-  }
-};
-
-template <std::size_t N>
-struct type_caster<safetrack_py::DoublesIn<N>> {
-  PYBIND11_TYPE_CASTER(safetrack_py::DoublesIn<N>, const_name("numpy.typing.ArrayLike"));
-  bool load(handle src, bool convert) {
-    return safetrack_py::load_doubles(src, convert, value.v.data(), N);
   }
 };
 
@@ -412,3 +523,21 @@ struct type_caster<safetrack_py::ObstaclesIn> {
 
 }  // namespace detail
 }  // namespace pybind11
+
+namespace safetrack_py {
+
+//! An obstacle sequence argument (see ObstaclesIn): TypeError naming the function and the
+//! argument when it is not a sequence of Obstacle.
+template <bool AllowNone>
+ObstaclesIn as_obstacles(const ObstaclesArg<AllowNone>& a, const char* fn, const char* name) {
+  const py::object& o = a.obj;
+  py::detail::make_caster<ObstaclesIn> c;
+  if ((!AllowNone && o.is_none()) || !c.load(o, true))
+    throw py::type_error(std::string(fn) + ": " + name +
+                         (AllowNone ? " must be a sequence of Obstacle (or None for none), got "
+                                    : " must be a sequence of Obstacle ([] for none), got ") +
+                         describe_array_like(o));
+  return py::detail::cast_op<ObstaclesIn&&>(std::move(c));
+}
+
+}  // namespace safetrack_py

@@ -278,46 +278,68 @@ void wrap_controller(py::module_& m) {
       },
       "Auxiliary states eta (1r, 1l, 2r, 2l), eq. (7), for the next step's time.");
   ctl.def(
-      "set_eta", [](Controller& c, const DoublesIn<4>& eta) { c.set_eta(eta.v); },
+      "set_eta",
+      [](Controller& c, const ArrayLike& eta) {
+        // values: set_eta names the element and the range (eta[2] = -1 ...)
+        c.set_eta(as_doubles<4>(eta, "Controller.set_eta()", "eta", "(1r, 1l, 2r, 2l)",
+                                Finite::any));
+      },
       py::arg("eta"),
       "Overwrite eta (1r, 1l, 2r, 2l), each finite and >= 0 (ValueError otherwise).");
   ctl.def(
       "reset",
-      [](Controller& c, double t0, const safetrack::Pose& pose, const Vec2In& p_d,
-         const Vec2In& v_d, const ObstaclesIn& obstacles) {
-        return c.reset(t0, pose, ReferenceSample{p_d.v, v_d.v}, obstacles.span());
+      [](Controller& c, double t0, const ArrayLike& pose, const ArrayLike& p_d,
+         const ArrayLike& v_d, const ObstaclesArg<true>& obstacles) {
+        constexpr const char* fn = "Controller.reset()";
+        const safetrack::Pose p = as_pose(pose, fn, "pose");
+        const ReferenceSample ref{as_vec2(p_d, fn, "p_d"), as_vec2(v_d, fn, "v_d")};
+        const ObstaclesIn in = as_obstacles(obstacles, fn, "obstacles");
+        return c.reset(t0, p, ref, in.span());
       },
       py::arg("t0"), py::arg("pose"), py::arg("p_d"), py::arg("v_d"),
       py::arg("obstacles") = py::tuple(),
       "Start tracking at t0 [s] from pose [x, y, phi] with reference p_d [m], v_d [m/s]: fixes "
       "s = sign(e(t0)), sets eta = 0. ValueError for non-finite input, e1(t0) < e1_min, an "
-      "initial error outside its funnel, or an invalid obstacle. Reports whether p(t0) is in "
-      "every safe set.");
+      "initial error outside its funnel, or an invalid obstacle; TypeError (naming the "
+      "argument) for a wrong shape. Reports whether p(t0) is in every safe set.");
   ctl.def(
       "step",
-      [](Controller& c, double t, const safetrack::Pose& pose, const Vec2In& p_d,
-         const Vec2In& v_d, const py::object& obstacles, double dt) {
+      [](Controller& c, double t, const ArrayLike& pose, const ArrayLike& p_d,
+         const ArrayLike& v_d, const ObstaclesArg<false>& obstacles, double dt) {
+        constexpr const char* fn = "Controller.step()";
+        // Non-finite values are the step's invalid_input status, not an error (real-time
+        // contract); only the shapes are checked here.
+        const safetrack::Pose p = as_pose(pose, fn, "pose", Finite::any);
+        const ReferenceSample ref{as_vec2(p_d, fn, "p_d", Finite::any),
+                                  as_vec2(v_d, fn, "v_d", Finite::any)};
         // None is refused: a missing obstacle list must not give an unfiltered command.
-        if (obstacles.is_none())
-          throw py::type_error("Controller.step: obstacles = None; pass [] (or ()) for no obstacles");
-        const ObstaclesIn in = obstacles.cast<ObstaclesIn>();
-        return c.step(t, pose, ReferenceSample{p_d.v, v_d.v}, in.span(), dt);
+        if (obstacles.obj.is_none())
+          throw py::type_error("Controller.step(): obstacles = None; pass [] (or ()) for no obstacles");
+        const ObstaclesIn in = as_obstacles(obstacles, fn, "obstacles");
+        return c.step(t, p, ref, in.span(), dt);
       },
-      py::arg("t"), py::arg("pose"), py::arg("p_d"), py::arg("v_d"), py::arg("obstacles"),
-      py::arg("dt"),
+      py::arg("t"), py::arg("pose"), py::arg("p_d"), py::arg("v_d"),
+      py::arg("obstacles"), py::arg("dt"),
       "One control step at t [s] with hold interval dt [s] > 0: evaluate() then advance(dt). "
       "pose [x, y, phi]; p_d [m], v_d [m/s]; obstacles at their current centres ([] for none; "
       "None is a TypeError, so that a forgotten obstacle list never gives an unfiltered "
-      "command). Raises only for the argument types; the step itself never raises.");
+      "command). Raises only for the argument types and shapes (TypeError naming the "
+      "argument); non-finite values give the invalid_input status.");
   ctl.def(
       "evaluate",
-      [](Controller& c, double t, const safetrack::Pose& pose, const Vec2In& p_d,
-         const Vec2In& v_d, const ObstaclesIn& obstacles) {
-        return c.evaluate(t, pose, ReferenceSample{p_d.v, v_d.v}, obstacles.span());
+      [](Controller& c, double t, const ArrayLike& pose, const ArrayLike& p_d,
+         const ArrayLike& v_d, const ObstaclesArg<true>& obstacles) {
+        constexpr const char* fn = "Controller.evaluate()";
+        const safetrack::Pose p = as_pose(pose, fn, "pose", Finite::any);
+        const ReferenceSample ref{as_vec2(p_d, fn, "p_d", Finite::any),
+                                  as_vec2(v_d, fn, "v_d", Finite::any)};
+        const ObstaclesIn in = as_obstacles(obstacles, fn, "obstacles");
+        return c.evaluate(t, p, ref, in.span());
       },
       py::arg("t"), py::arg("pose"), py::arg("p_d"), py::arg("v_d"),
       py::arg("obstacles") = py::tuple(),
-      "Command and diagnostics at (t, pose) from the current eta without changing the state.");
+      "Command and diagnostics at (t, pose) from the current eta without changing the state "
+      "(shapes as step(); non-finite values give the invalid_input status).");
   ctl.def("advance", &Controller::advance, py::arg("dt"),
           "Advance eta over dt [s] with the exact frozen-coefficient solution of eq. (7), using "
           "the last evaluate().");

@@ -101,39 +101,60 @@ void wrap_functions(py::module_& m) {
 
   m.def(
       "unicycle_derivative",
-      [](const Pose& p, double u, double w) { return safetrack::unicycle_derivative(p, u, w); },
+      [](const ArrayLike& pose, double u, double w) {
+        return safetrack::unicycle_derivative(
+            as_pose(pose, "unicycle_derivative()", "pose", Finite::any), u, w);
+      },
       py::arg("pose"), py::arg("u"), py::arg("w"),
       "Right-hand side of eq. (1): (x', y', phi') = (u cos phi, u sin phi, w), ndarray (3,).");
-  m.def("integrate_rk4", &safetrack::integrate_rk4, py::arg("pose"), py::arg("u"), py::arg("w"),
+  m.def(
+      "integrate_rk4",
+      [](const ArrayLike& pose, double u, double w, double dt) {
+        return safetrack::integrate_rk4(as_pose(pose, "integrate_rk4()", "pose", Finite::any), u,
+                                        w, dt);
+      },
+      py::arg("pose"), py::arg("u"), py::arg("w"),
         py::arg("dt"),
         "One RK4 step of eq. (1) with (u [m/s], w [rad/s]) held over dt [s]; pose [x, y, phi] "
         "-> ndarray (3,).");
-  m.def("integrate_exact", &safetrack::integrate_exact, py::arg("pose"), py::arg("u"),
+  m.def(
+      "integrate_exact",
+      [](const ArrayLike& pose, double u, double w, double dt) {
+        return safetrack::integrate_exact(as_pose(pose, "integrate_exact()", "pose", Finite::any),
+                                          u, w, dt);
+      },
+      py::arg("pose"), py::arg("u"),
         py::arg("w"), py::arg("dt"),
         "Exact solution of eq. (1) for constant (u, w) over dt (a circular arc); -> ndarray (3,).");
 
   m.def(
       "tracking_errors",
-      [](const Pose& p, const Vec2In& p_d) { return safetrack::tracking_errors(p, p_d.v); },
+      [](const ArrayLike& pose, const ArrayLike& p_d) {
+        constexpr const char* fn = "tracking_errors()";
+        return safetrack::tracking_errors(as_pose(pose, fn, "pose", Finite::any),
+                                          as_vec2(p_d, fn, "p_d", Finite::any));
+      },
       py::arg("pose"), py::arg("p_d"),
       "Errors of eq. (2) for pose [x, y, phi] and reference position p_d [m].");
   m.def(
       "reference_radial_speed",
-      [](double phi_d, const Vec2In& v_d) {
-        return safetrack::reference_radial_speed(phi_d, v_d.v);
+      [](double phi_d, const ArrayLike& v_d) {
+        return safetrack::reference_radial_speed(
+            phi_d, as_vec2(v_d, "reference_radial_speed()", "v_d", Finite::any));
       },
       py::arg("phi_d"), py::arg("v_d"), "xd' cos(phi_d) + yd' sin(phi_d) [m/s].");
   m.def(
       "e1_dot",
-      [](double phi_d, double e2, const Vec2In& v_d, double u) {
-        return safetrack::e1_dot(phi_d, e2, v_d.v, u);
+      [](double phi_d, double e2, const ArrayLike& v_d, double u) {
+        return safetrack::e1_dot(phi_d, e2, as_vec2(v_d, "e1_dot()", "v_d", Finite::any), u);
       },
       py::arg("phi_d"), py::arg("e2"), py::arg("v_d"), py::arg("u"),
       "e1' = xd' cos(phi_d) + yd' sin(phi_d) - u cos(e2) [m/s].");
   m.def(
       "phi_d_dot",
-      [](double e1, double phi_d, double e2, const Vec2In& v_d, double u) {
-        return safetrack::phi_d_dot(e1, phi_d, e2, v_d.v, u);
+      [](double e1, double phi_d, double e2, const ArrayLike& v_d, double u) {
+        return safetrack::phi_d_dot(e1, phi_d, e2, as_vec2(v_d, "phi_d_dot()", "v_d", Finite::any),
+                                    u);
       },
       py::arg("e1"), py::arg("phi_d"), py::arg("e2"), py::arg("v_d"), py::arg("u"),
       "phi_d' = (yd' cos(phi_d) - xd' sin(phi_d) + u sin(e2)) / e1 [rad/s]; e1 > 0.");
@@ -169,7 +190,13 @@ void wrap_functions(py::module_& m) {
         "Speed-independent part of eq. (8): (L zeta + Lam_r e_r' + Lam_l e_l') / Lam + kappa "
         "(eta_r - eta_l) + tau_l - tau_r.");
 
-  m.def("cbf_row", &safetrack::cbf_row, py::arg("pose"), py::arg("u"), py::arg("obstacle"),
+  m.def(
+      "cbf_row",
+      [](const ArrayLike& pose, double u, const safetrack::Obstacle& obstacle, double alpha) {
+        return safetrack::cbf_row(as_pose(pose, "cbf_row()", "pose", Finite::any), u, obstacle,
+                                  alpha);
+      },
+      py::arg("pose"), py::arg("u"), py::arg("obstacle"),
         py::arg("alpha"),
         "CBF (9) and the row A w <= b of QP (11) for the robot at pose moving with surge u [m/s] "
         "(the obstacle's position is its current centre); alpha [1/s].");
@@ -178,9 +205,11 @@ void wrap_functions(py::module_& m) {
 
   m.def(
       "filter_angular_speed",
-      [](double w_star, const py::array_t<double, py::array::forcecast>& a,
-         const py::array_t<double, py::array::forcecast>& b, double w_max, double tol) {
-        if (a.ndim() > 1 || b.ndim() > 1 || a.size() != b.size())
+      [](double w_star, const ArrayLike& a_in, const ArrayLike& b_in, double w_max, double tol) {
+        constexpr const char* fn = "filter_angular_speed()";
+        const auto a = as_vector(a_in.obj, fn, "a");
+        const auto b = as_vector(b_in.obj, fn, "b");
+        if (a.size() != b.size())
           throw py::value_error("filter_angular_speed: a and b must be 1-D of equal length, got " +
                                 std::to_string(a.size()) + " and " + std::to_string(b.size()));
         if (!(w_max > 0.0))

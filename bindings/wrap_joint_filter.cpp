@@ -15,7 +15,7 @@ using safetrack::JointFilterConfig;
 using safetrack::JointFilterResult;
 using safetrack::JointRowState;
 
-using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+using DoubleArray = ContiguousArray;
 
 //! A result plus the per-row states of that solve.
 struct JointSolution {
@@ -30,10 +30,13 @@ class PyJointFilter {
 
   const JointFilterConfig& config() const { return f_.config(); }
 
-  JointSolution solve(double u_star, double w_star, const DoubleArray& a_u, const DoubleArray& a_w,
-                      const DoubleArray& b) {
-    if (a_u.ndim() != 1 || a_w.ndim() != 1 || b.ndim() != 1 || a_u.size() != a_w.size() ||
-        a_u.size() != b.size())
+  JointSolution solve(double u_star, double w_star, const ArrayLike& a_u_in,
+                      const ArrayLike& a_w_in, const ArrayLike& b_in) {
+    constexpr const char* fn = "JointFilter.solve()";
+    const DoubleArray a_u = as_vector(a_u_in.obj, fn, "a_u");
+    const DoubleArray a_w = as_vector(a_w_in.obj, fn, "a_w");
+    const DoubleArray b = as_vector(b_in.obj, fn, "b");
+    if (a_u.size() != a_w.size() || a_u.size() != b.size())
       throw py::value_error("JointFilter.solve: a_u, a_w, b must be 1-D of equal length, got "
                             "shapes of sizes " + std::to_string(a_u.size()) + ", " +
                             std::to_string(a_w.size()) + ", " + std::to_string(b.size()));
@@ -103,7 +106,13 @@ void wrap_joint_filter(py::module_& m) {
                  field("nu_o", &JointCbfRow::nu_o,
                        "the obstacle's part of phi_o': ((p_o - p) x p_o') / d^2 [rad/s]"));
 
-  m.def("cbf_joint_row", &safetrack::cbf_joint_row, py::arg("pose"), py::arg("obstacle"),
+  m.def(
+      "cbf_joint_row",
+      [](const ArrayLike& pose, const safetrack::Obstacle& obstacle, double alpha) {
+        return safetrack::cbf_joint_row(as_pose(pose, "cbf_joint_row()", "pose", Finite::any),
+                                        obstacle, alpha);
+      },
+      py::arg("pose"), py::arg("obstacle"),
         py::arg("alpha"),
         "The joint row a_u u + a_w w <= b of obstacle (its current centre and velocity) for the "
         "robot at pose [x, y, phi]; alpha [1/s].");
@@ -112,7 +121,10 @@ void wrap_joint_filter(py::module_& m) {
         "h_o' [m^2/s] with inputs (u, w): b - alpha h - a_u u - a_w w.");
   m.def(
       "cbf_joint_rows",
-      [](const safetrack::Pose& pose, const ObstaclesIn& obstacles, double alpha) {
+      [](const ArrayLike& pose_in, const ObstaclesArg<true>& obstacles_in, double alpha) {
+        constexpr const char* fn = "cbf_joint_rows()";
+        const safetrack::Pose pose = as_pose(pose_in, fn, "pose", Finite::any);
+        const ObstaclesIn obstacles = as_obstacles(obstacles_in, fn, "obstacles");
         const std::size_t n = obstacles.v.size();
         py::array_t<double> h(static_cast<py::ssize_t>(n)), au(static_cast<py::ssize_t>(n)),
             aw(static_cast<py::ssize_t>(n)), b(static_cast<py::ssize_t>(n));

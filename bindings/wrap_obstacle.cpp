@@ -12,11 +12,13 @@ void wrap_obstacle(py::module_& m) {
       "A circular obstacle: centre p_o, radius R_o, safety margin rho_o and heading weight "
       "beta_o of the position-heading CBF (9). Constant velocity: the centre at time t is "
       "position + velocity t. Plain struct: validate() or Controller.reset() check it.");
-  o.def(py::init([](const Vec2In& position, const Vec2In& velocity, double radius, double margin,
-                    double beta) {
+  o.def(py::init([](const ArrayLike& position, const ArrayLike& velocity, double radius,
+                    double margin, double beta) {
+          // Shapes are checked here; the values (finite, ranges) by validate() / reset(), as for
+          // every field of this plain struct (a non-finite obstacle is a step's invalid_input).
           Obstacle ob;
-          ob.position = position.v;
-          ob.velocity = velocity.v;
+          ob.position = as_vec2(position, "Obstacle()", "position", Finite::any);
+          ob.velocity = as_vec2(velocity, "Obstacle()", "velocity", Finite::any);
           ob.radius = radius;
           ob.margin = margin;
           ob.beta = beta;

@@ -49,9 +49,11 @@ struct Arg<E, std::enable_if_t<std::is_enum_v<E>>> {
   static E get(const type& v, const char* name) { return enum_from<E>(v, name); }
 };
 template <>
-struct Arg<BoundArray> {
-  using type = DoublesIn<4>;
-  static BoundArray get(const type& v, const char*) { return v.v; }
+struct Arg<BoundArray> {  // (ControllerParams.tau_scale; validate() checks the values)
+  using type = ArrayLike;
+  static BoundArray get(const type& v, const char* name) {
+    return as_doubles<4>(v, "ControllerParams", name, "(1r, 1l, 2r, 2l)", Finite::any);
+  }
 };
 
 //! How a field is spelled in TOML files (safetrack.scenarios reads by kind).
@@ -144,7 +146,8 @@ void def_attribute(py::class_<T>& cls, const F& f) {
           set_readonly(a);
           return py::array_t<double>(a);
         },
-        [pm](T& p, const DoublesIn<4>& v) { p.*pm = v.v; }, doc_of(f));
+        [pm, name](T& p, const ArrayLike& v) { p.*pm = Arg<BoundArray>::get(v, name); },
+        doc_of(f));
   } else {
     cls.def_readwrite(name, pm, doc_of(f));
   }

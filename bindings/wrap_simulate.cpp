@@ -267,10 +267,13 @@ void wrap_simulate(py::module_& m) {
   m.def(
       "simulate",
       [](const safetrack::ControllerParams& params, const TrajectoryIn& reference,
-         const ObstaclesIn& obstacles, const safetrack::Pose& initial_pose, double t_final,
+         const ObstaclesArg<true>& obstacles_in, const ArrayLike& initial_pose, double t_final,
          double dt, double t0, const std::variant<Integrator, std::string>& integrator,
          int substeps, std::size_t record_every, std::optional<std::uint32_t> stop_on,
          std::optional<SensorParams> sensing) {
+        constexpr const char* fn = "simulate()";
+        const safetrack::Pose pose = as_pose(initial_pose, fn, "initial_pose");
+        const ObstaclesIn obstacles = as_obstacles(obstacles_in, fn, "obstacles");
         safetrack::SimulationOptions opt;
         opt.t0 = t0;
         opt.t_final = t_final;
@@ -284,7 +287,6 @@ void wrap_simulate(py::module_& m) {
         const safetrack::ControllerParams p = params;
         const safetrack::Trajectory& ref = reference.value;  // already a copy
         const std::vector<safetrack::Obstacle> obs = obstacles.v;
-        const safetrack::Pose pose = initial_pose;
         SimulationResult r;
         {
           py::gil_scoped_release release;

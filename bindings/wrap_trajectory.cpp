@@ -116,8 +116,8 @@ void wrap_trajectory(py::module_& m) {
   def_sampling(sin);
 
   py::class_<Line> line(m, "Line", "Straight line p_d = start + velocity t.");
-  line.def(py::init([](const Vec2In& start, const Vec2In& velocity) {
-             return Line{start.v, velocity.v};
+  line.def(py::init([](const ArrayLike& start, const ArrayLike& velocity) {
+             return Line{as_vec2(start, "Line()", "start"), as_vec2(velocity, "Line()", "velocity")};
            }),
            py::arg("start") = py::make_tuple(0.0, 0.0),
            py::arg("velocity") = py::make_tuple(1.0, 0.0),
@@ -129,8 +129,8 @@ void wrap_trajectory(py::module_& m) {
   py::class_<Circle> circle(m, "Circle",
                             "Circle p_d = center + radius (cos(omega t + phase), sin(omega t + "
                             "phase)); omega < 0 is clockwise.");
-  circle.def(py::init([](const Vec2In& center, double radius, double omega, double phase) {
-               return Circle{center.v, radius, omega, phase};
+  circle.def(py::init([](const ArrayLike& center, double radius, double omega, double phase) {
+               return Circle{as_vec2(center, "Circle()", "center"), radius, omega, phase};
              }),
              py::arg("center") = py::make_tuple(0.0, 0.0), py::arg("radius") = 1.0,
              py::arg("omega") = 0.1, py::arg("phase") = 0.0,
@@ -144,8 +144,8 @@ void wrap_trajectory(py::module_& m) {
   py::class_<Lemniscate> lem(m, "Lemniscate",
                              "Lemniscate of Gerono (figure eight): p_d = center + (a sin(omega t), "
                              "(a / 2) sin(2 omega t)); width 2a, height a.");
-  lem.def(py::init([](const Vec2In& center, double a, double omega) {
-            return Lemniscate{center.v, a, omega};
+  lem.def(py::init([](const ArrayLike& center, double a, double omega) {
+            return Lemniscate{as_vec2(center, "Lemniscate()", "center"), a, omega};
           }),
           py::arg("center") = py::make_tuple(0.0, 0.0), py::arg("a") = 1.0,
           py::arg("omega") = 0.1, "center [m] (array-like of 2), a half width [m], omega [rad/s].");

@@ -49,8 +49,10 @@ void def_common(py::class_<W>& cls, const char* order) {
           .c_str());
   cls.def(
       "forward",
-      [](const W& wh, const DoublesIn<W::count>& speeds) {
-        const auto v = wh.forward(speeds.v);
+      [fn = py::str(cls.attr("__name__")).cast<std::string>() + ".forward()",
+       order = std::string(order)](const W& wh, const ArrayLike& speeds) {
+        const auto v = wh.forward(
+            as_doubles<W::count>(speeds, fn.c_str(), "speeds", order.c_str(), Finite::any));
         return to_array(v.begin(), 3);
       },
       py::arg("speeds"),

@@ -9,6 +9,7 @@
 #include <exception>
 
 #include "alloc_counter.hpp"
+#include "safetrack/simulator.hpp"  // SAFETRACK_STEP_COLUMNS: the telemetry fields
 #include "safetrack_msgs/mocap_frame_t.hpp"  // lcm-gen'd: the fingerprints of the input types
 #include "safetrack_msgs/mocap_pose_t.hpp"
 #include "safetrack_msgs/obstacle_set_t.hpp"
@@ -111,8 +112,9 @@ BridgeCore::BridgeCore(const BridgeConfig& config, Transport& transport)
   cmd_.wheel_speed.assign(config.wheel_count(), 0.0);
   cmd_buf_.resize(static_cast<std::size_t>(cmd_.getEncodedSize()));
 
-  status_.h.assign(cap, 0.0);
-  status_.distance.assign(cap, 0.0);
+#define SAFETRACK_STATUS_OBSTACLE_RESERVE_(name, value, unit, doc) status_.name.assign(cap, 0.0);
+  SAFETRACK_OBSTACLE_COLUMNS(SAFETRACK_STATUS_OBSTACLE_RESERVE_)
+#undef SAFETRACK_STATUS_OBSTACLE_RESERVE_
   status_.nobstacles = static_cast<std::int32_t>(cap);
   status_buf_.resize(static_cast<std::size_t>(status_.getEncodedSize()));
   status_.nobstacles = 0;
@@ -561,40 +563,40 @@ void BridgeCore::publish(std::uint32_t st, double u, double w, const double* spe
   safetrack_msgs::controller_status_t& s = status_;
   s.utime = cmd_.utime;
   s.seq = seq;
-  s.t = with_diagnostics ? t_last_ : (started_ && have_pose_ ? controller_time(pose_.utime) : 0.0);
-  s.pose[0] = have_pose_ ? pose_.pose.x : 0.0;
-  s.pose[1] = have_pose_ ? pose_.pose.y : 0.0;
-  s.pose[2] = have_pose_ ? pose_.pose.phi : 0.0;
+  // The step record, by its one column list (simulator.hpp): value expressions of the pose p,
+  // the diagnostics d, the pose `seen` by the controller and the true errors `truth` (none
+  // here: no sensor model, the controller sees the pose it is given).
+  const safetrack::Pose p = have_pose_ ? pose_.pose : safetrack::Pose{};
   if (with_diagnostics) {
     const safetrack::Diagnostics& d = controller_.diagnostics();
-    s.reference[0] = ref_.position.x();
-    s.reference[1] = ref_.position.y();
-    s.reference[2] = ref_.velocity.x();
-    s.reference[3] = ref_.velocity.y();
-    for (int i = 0; i < 2; ++i) {
-      const safetrack::ErrorSignals& e = d.err[i];
-      s.e[i] = e.e;
-      s.upper[i] = e.ebar_r;
-      s.lower[i] = -e.ebar_l;
-      s.upper_inflexible[i] = e.inflexible.e_r;
-      s.lower_inflexible[i] = -e.inflexible.e_l;
-      s.eta[2 * i] = e.eta_r;
-      s.eta[2 * i + 1] = e.eta_l;
-    }
-    s.u_star = d.u_star;
-    s.w_star = d.w_star;
-    s.w_opt = d.w_opt;
+    const safetrack::Pose& seen = p;
+    const safetrack::TrackingErrors* truth = nullptr;
+#define SAFETRACK_STATUS_COLUMN_(name, value, unit, doc) s.name = value;
+    SAFETRACK_STEP_COLUMNS(SAFETRACK_STATUS_COLUMN_)
+#undef SAFETRACK_STATUS_COLUMN_
+    (void)truth;
+    s.t = t_last_;
     const std::size_t no = std::min(d.n_obstacles, s.h.size());
     for (std::size_t k = 0; k < no; ++k) {
-      s.h[k] = d.h[k];
-      s.distance[k] = d.distance[k];
+#define SAFETRACK_STATUS_OBSTACLE_COLUMN_(name, value, unit, doc) s.name[k] = value;
+      SAFETRACK_OBSTACLE_COLUMNS(SAFETRACK_STATUS_OBSTACLE_COLUMN_)
+#undef SAFETRACK_STATUS_OBSTACLE_COLUMN_
     }
     s.nobstacles = static_cast<std::int32_t>(no);
-  } else {
-    for (double* a : {s.reference, s.eta}) std::fill(a, a + 4, 0.0);
-    for (double* a : {s.e, s.upper, s.lower, s.upper_inflexible, s.lower_inflexible}) std::fill(a, a + 2, 0.0);
-    s.u_star = s.w_star = s.w_opt = 0.0;
+    s.p_d[0] = ref_.position.x();
+    s.p_d[1] = ref_.position.y();
+    s.v_d[0] = ref_.velocity.x();
+    s.v_d[1] = ref_.velocity.y();
+  } else {  // a bridge zero command: the time and the pose, the controller's fields 0
+#define SAFETRACK_STATUS_ZERO_(name, value, unit, doc) s.name = 0.0;
+    SAFETRACK_STEP_COLUMNS(SAFETRACK_STATUS_ZERO_)
+#undef SAFETRACK_STATUS_ZERO_
+    s.t = started_ && have_pose_ ? controller_time(pose_.utime) : 0.0;
+    s.x = s.x_measured = p.x;
+    s.y = s.y_measured = p.y;
+    s.phi = s.phi_measured = p.phi;
     s.nobstacles = 0;
+    s.p_d[0] = s.p_d[1] = s.v_d[0] = s.v_d[1] = 0.0;
   }
   s.u = u;
   s.w = w;

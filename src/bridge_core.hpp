@@ -107,6 +107,8 @@ static_assert(safetrack_msgs::wheel_command_t::BRIDGE_MULTIPLE_SOURCES ==
               static_cast<std::int32_t>(bridge_status::multiple_sources << kBridgeShift));
 static_assert(safetrack_msgs::wheel_command_t::BRIDGE_RESYNCED ==
               static_cast<std::int32_t>(bridge_status::resynced << kBridgeShift));
+static_assert(safetrack_msgs::wheel_command_t::ZERO_COMMAND_BITS ==
+              static_cast<std::int32_t>(bridge_status::zero_command << kBridgeShift));
 
 //! Yaw [rad] of a quaternion (w, x, y, z): atan2(2 (w z + x y), w^2 + x^2 - y^2 - z^2), which
 //! equals atan2(2 (w z + x y), 1 - 2 (y^2 + z^2)) for a unit quaternion and does not depend on

@@ -639,9 +639,7 @@ class Obstacle:
         centre p_o at t = 0 [m], ndarray (2,)
         """
     @position.setter
-    def position(
-        self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[2, 1]"]
-    ) -> None: ...
+    def position(self, arg1: numpy.typing.ArrayLike) -> None: ...
     @property
     def radius(self) -> float:
         """
@@ -655,9 +653,7 @@ class Obstacle:
         p_o' [m/s], ndarray (2,)
         """
     @velocity.setter
-    def velocity(
-        self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[2, 1]"]
-    ) -> None: ...
+    def velocity(self, arg1: numpy.typing.ArrayLike) -> None: ...
 
 class Sinusoid:
     """
@@ -780,18 +776,14 @@ class Line:
         [m], ndarray (2,)
         """
     @start.setter
-    def start(
-        self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[2, 1]"]
-    ) -> None: ...
+    def start(self, arg1: numpy.typing.ArrayLike) -> None: ...
     @property
     def velocity(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
         """
         [m/s], ndarray (2,)
         """
     @velocity.setter
-    def velocity(
-        self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[2, 1]"]
-    ) -> None: ...
+    def velocity(self, arg1: numpy.typing.ArrayLike) -> None: ...
 
 class Circle:
     """
@@ -839,9 +831,7 @@ class Circle:
         [m], ndarray (2,)
         """
     @center.setter
-    def center(
-        self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[2, 1]"]
-    ) -> None: ...
+    def center(self, arg1: numpy.typing.ArrayLike) -> None: ...
     @property
     def omega(self) -> float:
         """
@@ -916,9 +906,7 @@ class Lemniscate:
         [m], ndarray (2,)
         """
     @center.setter
-    def center(
-        self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[2, 1]"]
-    ) -> None: ...
+    def center(self, arg1: numpy.typing.ArrayLike) -> None: ...
     @property
     def omega(self) -> float:
         """
@@ -1890,7 +1878,7 @@ class Controller:
         obstacles: collections.abc.Sequence[Obstacle] | None = (),
     ) -> Command:
         """
-        Command and diagnostics at (t, pose) from the current eta without changing the state.
+        Command and diagnostics at (t, pose) from the current eta without changing the state (shapes as step(); non-finite values give the invalid_input status).
         """
     def reset(
         self,
@@ -1901,7 +1889,7 @@ class Controller:
         obstacles: collections.abc.Sequence[Obstacle] | None = (),
     ) -> ResetReport:
         """
-        Start tracking at t0 [s] from pose [x, y, phi] with reference p_d [m], v_d [m/s]: fixes s = sign(e(t0)), sets eta = 0. ValueError for non-finite input, e1(t0) < e1_min, an initial error outside its funnel, or an invalid obstacle. Reports whether p(t0) is in every safe set.
+        Start tracking at t0 [s] from pose [x, y, phi] with reference p_d [m], v_d [m/s]: fixes s = sign(e(t0)), sets eta = 0. ValueError for non-finite input, e1(t0) < e1_min, an initial error outside its funnel, or an invalid obstacle; TypeError (naming the argument) for a wrong shape. Reports whether p(t0) is in every safe set.
         """
     def set_eta(self, eta: numpy.typing.ArrayLike) -> None:
         """
@@ -1913,11 +1901,11 @@ class Controller:
         pose: numpy.typing.ArrayLike,
         p_d: numpy.typing.ArrayLike,
         v_d: numpy.typing.ArrayLike,
-        obstacles: typing.Any,
+        obstacles: collections.abc.Sequence[Obstacle],
         dt: typing.SupportsFloat | typing.SupportsIndex,
     ) -> Command:
         """
-        One control step at t [s] with hold interval dt [s] > 0: evaluate() then advance(dt). pose [x, y, phi]; p_d [m], v_d [m/s]; obstacles at their current centres ([] for none; None is a TypeError, so that a forgotten obstacle list never gives an unfiltered command). Raises only for the argument types; the step itself never raises.
+        One control step at t [s] with hold interval dt [s] > 0: evaluate() then advance(dt). pose [x, y, phi]; p_d [m], v_d [m/s]; obstacles at their current centres ([] for none; None is a TypeError, so that a forgotten obstacle list never gives an unfiltered command). Raises only for the argument types and shapes (TypeError naming the argument); non-finite values give the invalid_input status.
         """
     @property
     def diagnostics(self) -> Diagnostics:
@@ -2780,9 +2768,9 @@ class JointFilter:
         self,
         u_star: typing.SupportsFloat | typing.SupportsIndex,
         w_star: typing.SupportsFloat | typing.SupportsIndex,
-        a_u: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
-        a_w: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
-        b: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
+        a_u: numpy.typing.ArrayLike,
+        a_w: numpy.typing.ArrayLike,
+        b: numpy.typing.ArrayLike,
     ) -> JointFilterResult:
         """
         Filter (u*, w*) through the rows a_u u + a_w w <= b (array-likes of equal length <= capacity, finite; ValueError otherwise). Returns a JointFilterResult.
@@ -2887,8 +2875,8 @@ def eta_step_exact(
 
 def filter_angular_speed(
     w_star: typing.SupportsFloat | typing.SupportsIndex,
-    a: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
-    b: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
+    a: numpy.typing.ArrayLike,
+    b: numpy.typing.ArrayLike,
     w_max: typing.SupportsFloat | typing.SupportsIndex = ...,
     tol: typing.SupportsFloat | typing.SupportsIndex = 1e-09,
 ) -> FilterResult:

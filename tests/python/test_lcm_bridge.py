@@ -533,7 +533,7 @@ def test_absurd_obstacle_and_reference_are_rejected(bridge: Callable[..., Bridge
     st = b.settle()
     assert st.implausible == 5
     assert st.nobstacles == 1  # only the configured obstacle
-    assert abs(st.reference[0] - 0.4) < 1e-9
+    assert abs(st.p_d[0] - 0.4) < 1e-9
     assert not caused_commands(b, t_bad)
     assert not bridge_bits(st.status) & lcmlog.BRIDGE_ZERO_COMMAND
     assert_all_finite(b)

@@ -523,7 +523,7 @@ def _control_summary(summary: dict[str, Any], s: lcmlog.StatusLog, stats: dict[s
     summary["status_bits"] = lcmlog.status_bit_counts(s)
     summary["max_abs_u"] = float(np.max(np.abs(s.u[c])))
     summary["max_abs_w"] = float(np.max(np.abs(s.w[c])))
-    summary["final_e1"] = float(s.e[c][-1, 0])
+    summary["final_e1"] = float(s.e1[c][-1])
     summary["control_steps"] = int(np.count_nonzero(c))
 
 

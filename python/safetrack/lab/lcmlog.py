@@ -37,10 +37,9 @@ PathLike = Union[str, "os.PathLike[str]"]
 BRIDGE_BITS: dict[str, int] = {
     name: bit >> 16 for name, bit in lcm_types().BRIDGE_BITS.items()
 }
-#: Bridge bits after which the command is zero (the status then carries counters only).
-BRIDGE_ZERO_COMMAND = sum(BRIDGE_BITS[k] for k in ("waiting", "watchdog", "reset_failed",
-                                                   "reference_stale", "finished", "shutdown",
-                                                   "multiple_sources"))
+#: Bridge bits after which the command is zero (the status then carries counters only):
+#: ``wheel_command_t.ZERO_COMMAND_BITS`` (bridge_status::zero_command, checked at compile time).
+BRIDGE_ZERO_COMMAND: int = int(lcm_types().wheel_command_t.ZERO_COMMAND_BITS) >> 16
 BRIDGE_SHIFT = 16
 
 #: Default channel of each role (the bridge's and the arena's defaults).
@@ -81,35 +80,49 @@ def yaw_from_quaternion(q: Any) -> np.ndarray:
 # ------------------------------------------------------------------------------- records ---
 
 
+def telemetry_columns() -> tuple[list[str], list[str]]:
+    """(scalar, per-obstacle) step-record columns that ``controller_status_t`` carries under the
+    same names: the float columns of ``SimulationResult.schema()`` (SAFETRACK_STEP_COLUMNS and
+    SAFETRACK_OBSTACLE_COLUMNS of simulator.hpp); the bridge fills the message from that list."""
+    from .._core import SimulationResult
+
+    rows = [r for r in SimulationResult.schema() if r["dtype"] == "float64"]
+    return ([str(r["name"]) for r in rows if not r["per_obstacle"]],
+            [str(r["name"]) for r in rows if r["per_obstacle"]])
+
+
 @dataclass
 class StatusLog:
-    """controller_status_t messages, one row each (arrays; h and distance NaN-padded)."""
+    """controller_status_t messages, one row each. The step-record signals are in ``columns``
+    under their column names (:func:`telemetry_columns`: t, x, y, phi, e1, e2, e1_upper, ...,
+    eta_1r, ..., u, w, ...; the per-obstacle h, distance, cbf_a, cbf_b as (N, max nobstacles),
+    NaN-padded) and read as attributes: ``log.status.e1``, ``log.status.h``."""
 
     log_utime: np.ndarray  #: logger receive time [us since the epoch]
     utime: np.ndarray
     seq: np.ndarray
-    t: np.ndarray
-    pose: np.ndarray  #: (N, 3)
-    reference: np.ndarray  #: (N, 4)
-    e: np.ndarray  #: (N, 2)
-    upper: np.ndarray
-    lower: np.ndarray
-    upper_inflexible: np.ndarray
-    lower_inflexible: np.ndarray
-    eta: np.ndarray  #: (N, 4)
-    u_star: np.ndarray
-    w_star: np.ndarray
-    w_opt: np.ndarray
-    u: np.ndarray
-    w: np.ndarray
+    columns: dict[str, np.ndarray]  #: step-record column name -> values
+    p_d: np.ndarray  #: (N, 2) reference position used [m]
+    v_d: np.ndarray  #: (N, 2) reference velocity used [m/s]
     nobstacles: np.ndarray
-    h: np.ndarray  #: (N, max nobstacles)
-    distance: np.ndarray
     status: np.ndarray
     compute_us: np.ndarray
     latency_us: np.ndarray
     pose_age_us: np.ndarray
     counters: dict[str, np.ndarray]
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        if name.startswith("__") or name == "columns":  # copy / pickle before __init__
+            raise AttributeError(name)
+        try:
+            return self.columns[name]
+        except KeyError:
+            raise AttributeError(f"StatusLog has no field or column {name!r}") from None
+
+    @property
+    def pose(self) -> np.ndarray:
+        """(N, 3): the columns x, y, phi side by side."""
+        return np.column_stack([self.columns["x"], self.columns["y"], self.columns["phi"]])
 
     def __len__(self) -> int:
         return int(self.seq.size)
@@ -224,27 +237,17 @@ def _status_log(msgs: list[tuple[int, Any]]) -> StatusLog:
     def mat(name: str, width: int) -> np.ndarray:
         return _pad([list(getattr(m, name)) for _, m in msgs], width)
 
+    scalar, per_obstacle = telemetry_columns()
+    columns = {k: col(k) for k in scalar}
+    columns.update({k: _pad([list(getattr(m, k)) for _, m in msgs]) for k in per_obstacle})
     return StatusLog(
         log_utime=np.array([ts for ts, _ in msgs], dtype=np.int64),
         utime=col("utime", np.int64),
         seq=col("seq", np.int64),
-        t=col("t"),
-        pose=mat("pose", 3),
-        reference=mat("reference", 4),
-        e=mat("e", 2),
-        upper=mat("upper", 2),
-        lower=mat("lower", 2),
-        upper_inflexible=mat("upper_inflexible", 2),
-        lower_inflexible=mat("lower_inflexible", 2),
-        eta=mat("eta", 4),
-        u_star=col("u_star"),
-        w_star=col("w_star"),
-        w_opt=col("w_opt"),
-        u=col("u"),
-        w=col("w"),
+        columns=columns,
+        p_d=mat("p_d", 2),
+        v_d=mat("v_d", 2),
         nobstacles=col("nobstacles", np.int64),
-        h=_pad([list(m.h) for _, m in msgs]),
-        distance=_pad([list(m.distance) for _, m in msgs]),
         status=col("status", np.int64) & 0xFFFFFFFF,
         compute_us=col("compute_us", np.int64),
         latency_us=col("latency_us", np.int64),
@@ -435,8 +438,9 @@ def worst_margins(status: StatusLog) -> tuple[float | None, float | None]:
     """min over the control steps of 1 - |q| for e1 and e2 (metrics.band_margin)."""
     c = status.control
     out: list[float | None] = []
-    for i in range(2):
-        m = band_margin(status.e[c, i], status.upper[c, i], status.lower[c, i])
+    for i in (1, 2):
+        m = band_margin(getattr(status, f"e{i}")[c], getattr(status, f"e{i}_upper")[c],
+                        getattr(status, f"e{i}_lower")[c])
         m = m[~np.isnan(m)]
         out.append(float(m.min()) if m.size and math.isfinite(float(m.min())) else None)
     return out[0], out[1]

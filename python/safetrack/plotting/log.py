@@ -57,7 +57,7 @@ def plot_trajectory(log: LcmLog, path: Path, scenario: Any = None,
         ax.plot(s.pose[s.control, 0], s.pose[s.control, 1], color="tab:cyan", lw=0.6, ls=":",
                 label="pose used by the bridge")
     if s is not None and np.any(s.control):
-        ref = s.reference[s.control]
+        ref = s.p_d[s.control]
         ax.plot(ref[:, 0], ref[:, 1], color="k", lw=1.0, ls="--", label="reference")
     colours = ("tab:red", "tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:olive")
     drawn: set[str] = set()
@@ -114,12 +114,14 @@ def plot_errors(log: LcmLog, path: Path) -> Path:
         c = s.control
         t = s.t[c]
         for i, ax in enumerate(axes):
-            ax.plot(t, s.e[c, i], color="tab:blue", lw=1.2, label=f"${labels[i][1]}$")
-            ax.plot(t, s.upper[c, i], color="tab:red", lw=1.0, label="flexible bounds")
-            ax.plot(t, s.lower[c, i], color="tab:red", lw=1.0)
-            ax.plot(t, s.upper_inflexible[c, i], color="grey", lw=0.8, ls="--",
+            e = f"e{i + 1}"
+            ax.plot(t, getattr(s, e)[c], color="tab:blue", lw=1.2, label=f"${labels[i][1]}$")
+            ax.plot(t, getattr(s, f"{e}_upper")[c], color="tab:red", lw=1.0,
+                    label="flexible bounds")
+            ax.plot(t, getattr(s, f"{e}_lower")[c], color="tab:red", lw=1.0)
+            ax.plot(t, getattr(s, f"{e}_upper_inflexible")[c], color="grey", lw=0.8, ls="--",
                     label="inflexible bounds")
-            ax.plot(t, s.lower_inflexible[c, i], color="grey", lw=0.8, ls="--")
+            ax.plot(t, getattr(s, f"{e}_lower_inflexible")[c], color="grey", lw=0.8, ls="--")
             ax.set_ylabel(labels[i][0])
             ax.grid(True, alpha=0.3)
             ax.legend(loc="upper right", fontsize=8)

@@ -5,6 +5,7 @@
 
 #include "alloc_counter.hpp"
 #include "helpers.hpp"
+#include "safetrack/simulator.hpp"
 #include "safetrack/status.hpp"
 #include "safetrack/unicycle.hpp"
 
@@ -78,8 +79,10 @@ TEST_CASE("core: zero commands while waiting, start at the first valid pose") {
   const auto st = r.tr.status();
   CHECK(st.seq == c.seq);
   CHECK(st.t == 0.0);
-  CHECK(st.pose[2] == doctest::Approx(kHalfPi));
-  CHECK(st.e[0] == doctest::Approx(0.5));
+  CHECK(st.phi == doctest::Approx(kHalfPi));
+  CHECK(st.e1 == doctest::Approx(0.5));
+  CHECK(st.x_measured == st.x);  // no sensor model: the controller sees the pose it is given
+  CHECK(st.e1_measured == st.e1);
   CHECK(st.nobstacles == 1);
   CHECK(st.distance[0] > 1.0);
   CHECK(st.latency_us == 0);  // fake clock: receipt and publication at the same instant
@@ -168,10 +171,42 @@ TEST_CASE("core: watchdog trips, publishes zeros at the rate, resumes") {
   CHECK(r.core.counters().watchdog_trips == 2);
 }
 
+TEST_CASE("core: the telemetry is the step record, column by column") {
+  Rig r;
+  for (int k = 0; k < 50; ++k) r.tick_pose(k, 0.01 * k, -0.5 + 0.002 * k, kHalfPi - 0.001 * k);
+  const auto st = r.tr.status();
+  const auto c = r.tr.command();
+  REQUIRE(bridge_bits(st.status) == 0);
+  // The values of SimulationResult's columns for this step (simulator.hpp's expressions).
+  const safetrack::Diagnostics& d = r.core.controller().diagnostics();
+  const safetrack::Pose p = d.pose, seen = d.pose;
+  const safetrack::TrackingErrors* truth = nullptr;
+  int checked = 0;
+#define ST_CHECK_COLUMN_(name, value, unit, doc)                            \
+  if (std::string(#name) != "u" && std::string(#name) != "w") /* below */ \
+    CHECK_MESSAGE(st.name == (value), #name);                             \
+  ++checked;
+  SAFETRACK_STEP_COLUMNS(ST_CHECK_COLUMN_)
+#undef ST_CHECK_COLUMN_
+  (void)truth;
+  CHECK(checked == static_cast<int>(std::size(safetrack::kStepColumns)));
+  CHECK(st.t == r.core.time());  // the bridge's controller time, also d.t
+  CHECK(st.u == c.u);  // the command after the wheel saturation (d.u, d.w scaled)
+  CHECK(st.w == c.w);
+  CHECK(st.u * d.w == doctest::Approx(st.w * d.u));
+  CHECK(st.e1 != 0.0);
+  CHECK(st.eta_1r >= 0.0);
+  REQUIRE(st.nobstacles == 1);
+  const std::size_t k = 0;
+#define ST_CHECK_OBSTACLE_COLUMN_(name, value, unit, doc) CHECK_MESSAGE(st.name[k] == (value), #name);
+  SAFETRACK_OBSTACLE_COLUMNS(ST_CHECK_OBSTACLE_COLUMN_)
+#undef ST_CHECK_OBSTACLE_COLUMN_
+}
+
 TEST_CASE("core: restart = reset restarts the funnels at the first pose back") {
   Rig r("restart = \"reset\"\ntime_window = 60");  // mocap time jumps ahead of the fake clock
   for (int k = 0; k < 300; ++k) r.tick_pose(k, 0.0, -0.5 + 0.002 * k);
-  const double upper_before = r.tr.status().upper_inflexible[0];
+  const double upper_before = r.tr.status().e1_upper_inflexible;
   r.advance(milliseconds(200));
   CHECK(r.core.tripped());
   // The start geometry again, relative to the reference at t = 4 s: e1 = 0.5 m, e2 = -0.93 rad.
@@ -180,8 +215,8 @@ TEST_CASE("core: restart = reset restarts the funnels at the first pose back") {
   const auto st = r.tr.status();
   CHECK(st.t == doctest::Approx(4.0));  // t keeps running (the reference did)
   // The funnel restarted from rho_0: e_1r = delta_r rho_10 (at the new t0) > before.
-  CHECK(st.upper_inflexible[0] > upper_before);
-  CHECK(st.eta[0] == 0.0);
+  CHECK(st.e1_upper_inflexible > upper_before);
+  CHECK(st.eta_1r == 0.0);
 }
 
 TEST_CASE("core: a failed reset publishes zero and retries at the next pose") {
@@ -296,7 +331,7 @@ TEST_CASE("core: streamed reference: waiting, extrapolated, stale") {
   r.core.on_reference(b.data(), b.size(), r.tr.clock);
   r.tick_pose(5);
   CHECK(r.core.started());
-  CHECK(r.tr.status().reference[1] == doctest::Approx(-0.2 + 0.08 * 0.05));
+  CHECK(r.tr.status().p_d[1] == doctest::Approx(-0.2 + 0.08 * 0.05));
   for (int k = 6; k <= 16; ++k) r.tick_pose(k);  // 0.16 s after the sample > timeout
   CHECK(bridge_bits(r.tr.command().status) == bs::reference_stale);
   CHECK(r.tr.command().u == 0.0);

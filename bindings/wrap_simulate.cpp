@@ -1,6 +1,8 @@
 //! \file wrap_simulate.cpp
 //! Closed-loop simulation (simulator.hpp) and its recorded signals as read-only numpy views.
 
+#include <limits>
+
 #include "common.hpp"
 
 namespace safetrack_py {
@@ -306,6 +308,62 @@ void wrap_simulate(py::module_& m) {
       "true ones and x_measured ... e2_measured record what it saw. ValueError "
       "for invalid parameters, options, obstacles or an initial state outside the funnels. The "
       "GIL is released during the run.");
+
+  m.def(
+      "run_metrics",
+      [](const SimulationResult& r, const ObstaclesIn& obstacles, double u_max, double w_max,
+         double limit_rtol, double transient, double lag_e1, double wheel_arm,
+         double wheel_radius, double max_wheel_speed) {
+        safetrack::RunMetricsOptions o;
+        o.u_max = u_max;
+        o.w_max = w_max;
+        o.limit_rtol = limit_rtol;
+        o.transient = transient;
+        o.lag_e1 = lag_e1;
+        o.wheel_arm = wheel_arm;
+        o.wheel_radius = wheel_radius;
+        o.max_wheel_speed = max_wheel_speed;
+        safetrack::RunMetrics x;
+        {
+          py::gil_scoped_release nogil;
+          x = safetrack::run_metrics(r, obstacles.v, o);
+        }
+        py::dict d;
+        d["min_distance"] = x.min_distance;
+        d["first_unsafe"] = x.first_unsafe;
+        d["first_collision"] = x.first_collision;
+        d["e1_margin"] = x.e1_margin;
+        d["e2_margin"] = x.e2_margin;
+        d["e1_margin_measured"] = x.e1_margin_measured;
+        d["e2_margin_measured"] = x.e2_margin_measured;
+        d["first_funnel_exit"] = x.first_funnel_exit;
+        d["funnel_exit_measured"] = x.funnel_exit_measured;
+        d["infeasible_steps"] = x.infeasible_steps;
+        d["filter_active_steps"] = x.filter_active_steps;
+        d["first_infeasible"] = x.first_infeasible;
+        d["u_abs_max"] = x.u_abs_max;
+        d["w_abs_max"] = x.w_abs_max;
+        d["wheel_speed_max"] = x.wheel_speed_max;
+        d["first_limits"] = x.first_limits;
+        d["mean_e1"] = x.mean_e1;
+        d["peak_e1"] = x.peak_e1;
+        d["lag_time"] = x.lag_time;
+        d["final_e1"] = x.final_e1;
+        return d;
+      },
+      py::arg("result"), py::arg("obstacles"), py::kw_only(),
+      py::arg("u_max") = std::numeric_limits<double>::infinity(),
+      py::arg("w_max") = std::numeric_limits<double>::infinity(), py::arg("limit_rtol") = 1e-9,
+      py::arg("transient") = 20.0, py::arg("lag_e1") = 1.0, py::arg("wheel_arm") = 0.0,
+      py::arg("wheel_radius") = 0.0,
+      py::arg("max_wheel_speed") = std::numeric_limits<double>::infinity(),
+      "Safety, funnel, command and tracking figures of a run recorded at every step "
+      "(run_metrics.hpp), in one pass: per obstacle the min TRUE distance and the first times "
+      "inside the safe radius / the physical radius (NaN: never); funnel margins 1 - max |q| "
+      "of the true and measured errors; the first funnel exit; infeasible and filter-active "
+      "row counts; command maxima and the first limit violation (wheels when wheel_radius > "
+      "0); mean |e1| and peak e1 after `transient` [s], the lag time (e1 > lag_e1 with the "
+      "filter inactive) and the final e1. `obstacles` are those the run was simulated with.");
 }
 
 }  // namespace safetrack_py

@@ -23,3 +23,4 @@
 #include "safetrack/wheels.hpp"
 #include "safetrack/sensing.hpp"
 #include "safetrack/simulator.hpp"
+#include "safetrack/run_metrics.hpp"

@@ -69,6 +69,7 @@ __all__: list[str] = [
     "phi_d_dot",
     "proximity_tau",
     "reference_radial_speed",
+    "run_metrics",
     "simulate",
     "status",
     "tracking_errors",
@@ -2977,6 +2978,23 @@ def reference_radial_speed(
 ) -> float:
     """
     xd' cos(phi_d) + yd' sin(phi_d) [m/s].
+    """
+
+def run_metrics(
+    result: SimulationResult,
+    obstacles: collections.abc.Sequence[Obstacle] | None,
+    *,
+    u_max: typing.SupportsFloat | typing.SupportsIndex = ...,
+    w_max: typing.SupportsFloat | typing.SupportsIndex = ...,
+    limit_rtol: typing.SupportsFloat | typing.SupportsIndex = 1e-09,
+    transient: typing.SupportsFloat | typing.SupportsIndex = 20.0,
+    lag_e1: typing.SupportsFloat | typing.SupportsIndex = 1.0,
+    wheel_arm: typing.SupportsFloat | typing.SupportsIndex = 0.0,
+    wheel_radius: typing.SupportsFloat | typing.SupportsIndex = 0.0,
+    max_wheel_speed: typing.SupportsFloat | typing.SupportsIndex = ...,
+) -> dict:
+    """
+    Safety, funnel, command and tracking figures of a run recorded at every step (run_metrics.hpp), in one pass: per obstacle the min TRUE distance and the first times inside the safe radius / the physical radius (NaN: never); funnel margins 1 - max |q| of the true and measured errors; the first funnel exit; infeasible and filter-active row counts; command maxima and the first limit violation (wheels when wheel_radius > 0); mean |e1| and peak e1 after `transient` [s], the lag time (e1 > lag_e1 with the filter inactive) and the final e1. `obstacles` are those the run was simulated with.
     """
 
 def simulate(

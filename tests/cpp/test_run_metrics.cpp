@@ -1,0 +1,155 @@
+// The per-run metrics kernel (run_metrics.hpp) on hand-built records whose every figure is known:
+// first times, counts, maxima, NaN handling, moving obstacles, wheels, the transient.
+#include <doctest/doctest.h>
+
+#include <safetrack/safetrack.hpp>
+
+#include <cmath>
+#include <limits>
+#include <vector>
+
+using namespace safetrack;
+
+namespace {
+
+const double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+//! A record of `n` rows at dt = 1 s: the robot at (t, 0), e1 = 2, e2 = 0, bands (-1, 3) and
+//! (-1, 1), u = 1, w = 0, status 0 (all but t, x editable afterwards).
+SimulationResult record(std::size_t n) {
+  SimulationResult r;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double t = static_cast<double>(i);
+    r.t.push_back(t);
+    r.x.push_back(t);
+    r.y.push_back(0.0);
+    r.e1.push_back(2.0);
+    r.e2.push_back(0.0);
+    r.e1_measured.push_back(2.0);
+    r.e2_measured.push_back(0.0);
+    r.e1_lower.push_back(-1.0);
+    r.e1_upper.push_back(3.0);
+    r.e2_lower.push_back(-1.0);
+    r.e2_upper.push_back(1.0);
+    r.u.push_back(1.0);
+    r.w.push_back(0.0);
+    r.status.push_back(0);
+  }
+  return r;
+}
+
+Obstacle obstacle(double x, double y, double radius, double margin, Vec2 v = Vec2::Zero()) {
+  Obstacle o;
+  o.position = Vec2(x, y);
+  o.velocity = v;
+  o.radius = radius;
+  o.margin = margin;
+  return o;
+}
+
+}  // namespace
+
+TEST_CASE("run metrics: distances and first unsafe / collision times on the true pose") {
+  SimulationResult r = record(11);  // the robot passes (5, 0.5) at t = 5 at distance 0.5
+  const std::vector<Obstacle> obs = {obstacle(5.0, 0.5, 0.4, 0.6),   // safe radius 1
+                                     obstacle(50.0, 0.0, 1.0, 1.0),  // never near
+                                     // moving: centre (9 - 0.5 t, 0.2), safe radius 0.25
+                                     obstacle(9.0, 0.2, 0.1, 0.15, Vec2(-0.5, 0.0))};
+  RunMetricsOptions o;
+  o.transient = 0.0;
+  const RunMetrics m = run_metrics(r, obs, o);
+  REQUIRE(m.min_distance.size() == 3);
+  CHECK(m.min_distance[0] == doctest::Approx(0.5));
+  CHECK(m.first_unsafe[0] == 5.0);  // sqrt(1 + 0.25) > 1 at t = 4 and 6: only t = 5 is inside
+  CHECK(std::isnan(m.first_collision[0]));  // 0.5 > R_o = 0.4
+  CHECK(m.min_distance[1] == doctest::Approx(40.0));
+  CHECK(std::isnan(m.first_unsafe[1]));
+  // obstacle 3 at t: (9 - 0.5 t, 0.2); robot (t, 0): dx = 1.5 t - 9, zero at t = 6
+  CHECK(m.min_distance[2] == doctest::Approx(0.2));
+  CHECK(m.first_unsafe[2] == 6.0);
+  CHECK(std::isnan(m.first_collision[2]));  // 0.2 > 0.1
+  r.y[6] = 0.15;                            // 0.05 from the moving centre: a collision
+  CHECK(run_metrics(r, obs, o).first_collision[2] == 6.0);
+}
+
+TEST_CASE("run metrics: funnel margins, exits, status counts, limits, wheels, tracking") {
+  SimulationResult r = record(10);
+  RunMetricsOptions o;
+  o.u_max = 1.5;
+  o.w_max = 1.0;
+  o.transient = 4.0;
+  o.lag_e1 = 1.9;
+  RunMetrics m = run_metrics(r, {}, o);
+  // e1 = 2 in (-1, 3): q = (4 - 2) / 4 = 0.5; e2 = 0 in (-1, 1): q = 0
+  CHECK(m.e1_margin == doctest::Approx(0.5));
+  CHECK(m.e2_margin == doctest::Approx(1.0));
+  CHECK(std::isnan(m.first_funnel_exit));
+  CHECK_FALSE(m.funnel_exit_measured);
+  CHECK(std::isnan(m.first_limits));
+  CHECK(m.u_abs_max == 1.0);
+  CHECK(m.w_abs_max == 0.0);
+  CHECK(std::isnan(m.wheel_speed_max));  // no wheels given
+  CHECK(m.mean_e1 == doctest::Approx(2.0));
+  CHECK(m.peak_e1 == 2.0);
+  CHECK(m.lag_time == doctest::Approx(6.0));  // rows 4..9, e1 = 2 > 1.9, filter inactive
+  CHECK(m.final_e1 == 2.0);
+
+  r.e2[3] = 1.0;                    // on the bound: |q| = 1 is an exit
+  r.e1_measured[7] = 3.5;           // the measured error outside, the true one inside
+  r.status[2] = status::filter_infeasible | status::filter_active;
+  r.status[5] = status::filter_active;
+  r.status[8] = status::filter_infeasible;
+  r.u[6] = -1.6;                    // over u_max (1.5 (1 + 1e-9))
+  r.e1[9] = 5.0;                    // the peak, after the transient
+  r.e1_lower[1] = kNaN;             // a row without bounds is skipped by the margins
+  m = run_metrics(r, {}, o);
+  CHECK(m.first_funnel_exit == 3.0);
+  CHECK(m.e2_margin == doctest::Approx(0.0));
+  CHECK(m.funnel_exit_measured);
+  CHECK(m.e1_margin_measured == doctest::Approx(1.0 - 1.25));  // q = (7 - 2) / 4
+  CHECK(m.infeasible_steps == 2);
+  CHECK(m.first_infeasible == 2.0);
+  CHECK(m.filter_active_steps == 2);
+  CHECK(m.first_limits == 6.0);
+  CHECK(m.u_abs_max == 1.6);
+  CHECK(m.peak_e1 == 5.0);
+  CHECK(m.lag_time == doctest::Approx(5.0));  // row 5 has the filter active
+  CHECK(m.final_e1 == 5.0);
+  CHECK(std::isfinite(m.e1_margin));
+
+  // wheels: (|u| + arm |w|) / radius against max_wheel_speed
+  o.wheel_arm = 0.2;
+  o.wheel_radius = 0.05;
+  o.max_wheel_speed = 30.0;
+  r = record(4);
+  r.w[2] = 2.0;  // w over w_max too, but first: the wheel speed (1 + 0.4) / 0.05 = 28 < 30
+  o.w_max = 10.0;
+  m = run_metrics(r, {}, o);
+  CHECK(m.wheel_speed_max == doctest::Approx(28.0));
+  CHECK(std::isnan(m.first_limits));
+  o.max_wheel_speed = 25.0;
+  CHECK(run_metrics(r, {}, o).first_limits == 2.0);
+}
+
+TEST_CASE("run metrics: NaN commands are limit violations and propagate to the maxima") {
+  SimulationResult r = record(5);
+  r.w[3] = kNaN;
+  const RunMetrics m = run_metrics(r, {}, {});
+  CHECK(m.first_limits == 3.0);
+  CHECK(std::isnan(m.w_abs_max));
+  CHECK(m.u_abs_max == 1.0);
+}
+
+TEST_CASE("run metrics: an empty record and a run shorter than the transient") {
+  const RunMetrics e = run_metrics(SimulationResult{}, {obstacle(0, 0, 1, 1)}, {});
+  REQUIRE(e.min_distance.size() == 1);
+  CHECK(std::isnan(e.min_distance[0]));
+  CHECK(std::isnan(e.u_abs_max));
+  CHECK(std::isnan(e.e1_margin));
+  CHECK(std::isnan(e.final_e1));
+  CHECK(e.infeasible_steps == 0);
+  const RunMetrics s = run_metrics(record(3), {}, {});  // transient 20 s > 2 s
+  CHECK(std::isnan(s.mean_e1));
+  CHECK(std::isnan(s.lag_time));
+  CHECK(s.final_e1 == 2.0);
+}

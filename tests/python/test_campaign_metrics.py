@@ -1,0 +1,149 @@
+"""The one-pass metrics kernel (``_core.run_metrics``, include/safetrack/run_metrics.hpp) against
+an independent vectorised numpy computation of the same definitions (docs/campaigns.md), on
+real runs: static and moving obstacles, a sensed run, wheels, and a run the controller stops."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+from safetrack import _core
+from safetrack.campaign import load_families, sample_run
+from safetrack.campaign.metrics import LIMIT_RTOL, TRANSIENT, run_metrics
+from safetrack.campaign.runner import RunTask, preset_params, simulate_task
+from safetrack.scenarios import get_scenario
+
+
+def _first(t: np.ndarray, mask: np.ndarray) -> float:
+    idx = np.flatnonzero(mask)
+    return float(t[idx[0]]) if idx.size else math.nan
+
+
+def reference(res: Any, obstacles: list[_core.Obstacle], *, u_max: float, w_max: float,
+              lag_e1: float, wheel: tuple[float, float, float] | None) -> dict[str, Any]:
+    """The definitions, column by column with numpy."""
+    t, x, y = np.asarray(res.t), np.asarray(res.x), np.asarray(res.y)
+    out: dict[str, Any] = {"min_distance": [], "first_unsafe": [], "first_collision": []}
+    for o in obstacles:
+        cx = o.position[0] + o.velocity[0] * t
+        cy = o.position[1] + o.velocity[1] * t
+        d = np.sqrt((x - cx) ** 2 + (y - cy) ** 2)
+        out["min_distance"].append(float(d.min()))
+        out["first_unsafe"].append(_first(t, d < o.radius + o.margin))
+        out["first_collision"].append(_first(t, d < o.radius))
+    exits = []
+    for i in (1, 2):
+        lo = np.asarray(getattr(res, f"e{i}_lower"))
+        up = np.asarray(getattr(res, f"e{i}_upper"))
+        for suffix in ("", "_measured"):
+            e = np.asarray(getattr(res, f"e{i}{suffix}"))
+            q = np.abs((2 * e - (up + lo)) / (up - lo))
+            out[f"e{i}_margin{suffix}"] = 1.0 - float(np.fmax.reduce(q))
+            exits.append(q >= 1.0)
+    out["first_funnel_exit"] = _first(t, exits[0] | exits[2])
+    out["funnel_exit_measured"] = bool((exits[1] | exits[3]).any())
+    status = np.asarray(res.status)
+    infeasible = (status & int(_core.status.filter_infeasible)) != 0
+    active = (status & int(_core.status.filter_active)) != 0
+    out["infeasible_steps"] = int(infeasible.sum())
+    out["filter_active_steps"] = int(active.sum())
+    out["first_infeasible"] = _first(t, infeasible)
+    u, w = np.asarray(res.u), np.asarray(res.w)
+    out["u_abs_max"], out["w_abs_max"] = float(np.abs(u).max()), float(np.abs(w).max())
+    over = (np.abs(u) > u_max * (1 + LIMIT_RTOL)) | (np.abs(w) > w_max * (1 + LIMIT_RTOL))
+    out["wheel_speed_max"] = math.nan
+    if wheel is not None:
+        arm, radius, limit = wheel
+        ws = (np.abs(u) + arm * np.abs(w)) / radius
+        out["wheel_speed_max"] = float(ws.max())
+        over |= ws > limit * (1 + LIMIT_RTOL)
+    out["first_limits"] = _first(t, over)
+    e1 = np.asarray(res.e1)
+    after = t >= TRANSIENT
+    out["mean_e1"] = out["peak_e1"] = out["lag_time"] = math.nan
+    if after.any():
+        out["mean_e1"] = float(np.mean(np.abs(e1[after])))
+        out["peak_e1"] = float(e1[after].max())
+        out["lag_time"] = float(((e1[after] > lag_e1) & ~active[after]).sum() * (t[1] - t[0]))
+    out["final_e1"] = float(e1[-1])
+    return out
+
+
+CASES = [("static", 0), ("static", 3), ("moving", 1), ("moving", 4), ("sensing", 0),
+         ("sensing", 5), ("experiment", 2)]
+
+
+@pytest.mark.parametrize(("family", "index"), CASES)
+def test_kernel_matches_the_numpy_definitions(family: str, index: int) -> None:
+    fams = load_families(family)
+    fam = fams[index % len(fams)]
+    spec, res, refusal = simulate_task(RunTask(fam, 11, index, "robust"))
+    assert res is not None, refusal
+    params = preset_params(spec.scale, "robust")
+    obstacles = [o.to_core() for o in spec.obstacles]
+    wheel = None
+    kw: dict[str, float] = {}
+    if spec.scale == "experiment":
+        wh = get_scenario("experiment").wheels
+        arm = wh.lx + wh.ly if isinstance(wh, _core.MecanumWheels) else 0.5 * wh.track_width
+        wheel = (arm, wh.radius, wh.max_wheel_speed)
+        kw = {"wheel_arm": arm, "wheel_radius": wh.radius, "max_wheel_speed": wh.max_wheel_speed}
+    lag = 1.0 if spec.scale == "paper" else 0.1
+    got = _core.run_metrics(res, obstacles, u_max=params.u_max, w_max=params.w_max,
+                            limit_rtol=LIMIT_RTOL, transient=TRANSIENT, lag_e1=lag, **kw)
+    want = reference(res, obstacles, u_max=params.u_max, w_max=params.w_max, lag_e1=lag,
+                     wheel=wheel)
+    assert set(got) == set(want)
+    for key, v in want.items():
+        g = got[key]
+        if isinstance(v, float) and math.isnan(v):
+            assert math.isnan(g), key
+        elif key == "min_distance":  # sqrt of a running min of squares vs min of square roots
+            np.testing.assert_allclose(g, v, rtol=1e-15, atol=0, err_msg=key)
+        elif key == "mean_e1":  # a running sum vs numpy's pairwise summation
+            assert g == pytest.approx(v, rel=1e-12, abs=0), key
+        elif isinstance(v, list):
+            np.testing.assert_array_equal(np.asarray(g, float), np.asarray(v, float),
+                                          err_msg=key)
+        else:
+            assert g == v, (key, g, v)
+
+
+def test_kernel_sees_failures_and_the_row_reports_them() -> None:
+    """A run with an obstacle on the path and no filter: the kernel finds the unsafe and
+    collision times that the distance itself shows, and the row reports the earliest."""
+    fam = load_families("static")[0]
+    spec = sample_run(fam, 1, 0)
+    params = preset_params(spec.scale, "robust")
+    params.method = _core.Method.no_filter
+    obstacles = [o.to_core() for o in spec.obstacles]
+    res = _core.simulate(params, spec.reference(), obstacles, list(spec.initial_pose),
+                         t_final=spec.duration, dt=spec.dt, stop_on=0)
+    k = _core.run_metrics(res, obstacles, u_max=params.u_max, w_max=params.w_max)
+    t = np.asarray(res.t)
+    hit = False
+    for j, o in enumerate(obstacles):
+        d = np.hypot(np.asarray(res.x) - o.position[0], np.asarray(res.y) - o.position[1])
+        inside = np.flatnonzero(d < o.radius + o.margin)
+        assert (math.isnan(k["first_unsafe"][j]) if inside.size == 0
+                else k["first_unsafe"][j] == t[inside[0]])
+        hit = hit or inside.size > 0
+    assert hit, "the layout should make the unfiltered robot enter a safe disc"
+    row = run_metrics(res, spec.obstacles, u_max=params.u_max, w_max=params.w_max)
+    assert row["unsafe"]
+    assert row["failure_kind"] in ("unsafe", "collision", "funnel_exit", "limits")
+    assert row["failure_time"] <= min(v for v in k["first_unsafe"] if not math.isnan(v))
+
+
+def test_kernel_without_obstacles_or_transient() -> None:
+    """No obstacles: no per-obstacle values; a run shorter than the transient: no tracking
+    figures (NaN), but the final e1 and the command maxima."""
+    sc = get_scenario("paper", preset="robust")
+    res = _core.simulate(sc.params, sc.reference, [], sc.initial_pose, t_final=5.0, dt=1e-3)
+    k = _core.run_metrics(res, [], u_max=sc.params.u_max, w_max=sc.params.w_max)
+    assert k["min_distance"] == [] and k["first_unsafe"] == [] and k["infeasible_steps"] == 0
+    assert math.isnan(k["mean_e1"]) and math.isnan(k["peak_e1"]) and math.isnan(k["lag_time"])
+    assert k["final_e1"] == res.e1[-1]
+    assert k["u_abs_max"] == float(np.abs(res.u).max()) and math.isnan(k["wheel_speed_max"])

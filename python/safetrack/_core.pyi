@@ -40,6 +40,7 @@ __all__: list[str] = [
     "PerformanceParams",
     "ResetReport",
     "SampledTrajectory",
+    "ScenarioError",
     "SensorModel",
     "SensorParams",
     "SimulationResult",
@@ -56,6 +57,8 @@ __all__: list[str] = [
     "cbf_joint_row",
     "cbf_joint_rows",
     "cbf_row",
+    "closest_match",
+    "controller_toml",
     "e1_dot",
     "eta_rate",
     "eta_step_exact",
@@ -65,10 +68,12 @@ __all__: list[str] = [
     "initial_sign",
     "integrate_exact",
     "integrate_rk4",
+    "parse_scenario_text",
     "performance_rho",
     "phi_d_dot",
     "proximity_tau",
     "reference_radial_speed",
+    "run_metrics",
     "simulate",
     "status",
     "tracking_errors",
@@ -687,9 +692,7 @@ class Obstacle:
         centre p_o at t = 0 [m], ndarray (2,)
         """
     @position.setter
-    def position(
-        self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[2, 1]"]
-    ) -> None: ...
+    def position(self, arg1: numpy.typing.ArrayLike) -> None: ...
     @property
     def radius(self) -> float:
         """
@@ -703,9 +706,7 @@ class Obstacle:
         p_o' [m/s], ndarray (2,)
         """
     @velocity.setter
-    def velocity(
-        self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[2, 1]"]
-    ) -> None: ...
+    def velocity(self, arg1: numpy.typing.ArrayLike) -> None: ...
 
 class Sinusoid:
     """
@@ -828,18 +829,14 @@ class Line:
         [m], ndarray (2,)
         """
     @start.setter
-    def start(
-        self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[2, 1]"]
-    ) -> None: ...
+    def start(self, arg1: numpy.typing.ArrayLike) -> None: ...
     @property
     def velocity(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
         """
         [m/s], ndarray (2,)
         """
     @velocity.setter
-    def velocity(
-        self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[2, 1]"]
-    ) -> None: ...
+    def velocity(self, arg1: numpy.typing.ArrayLike) -> None: ...
 
 class Circle:
     """
@@ -887,9 +884,7 @@ class Circle:
         [m], ndarray (2,)
         """
     @center.setter
-    def center(
-        self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[2, 1]"]
-    ) -> None: ...
+    def center(self, arg1: numpy.typing.ArrayLike) -> None: ...
     @property
     def omega(self) -> float:
         """
@@ -964,9 +959,7 @@ class Lemniscate:
         [m], ndarray (2,)
         """
     @center.setter
-    def center(
-        self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[2, 1]"]
-    ) -> None: ...
+    def center(self, arg1: numpy.typing.ArrayLike) -> None: ...
     @property
     def omega(self) -> float:
         """
@@ -1938,7 +1931,7 @@ class Controller:
         obstacles: collections.abc.Sequence[Obstacle] | None = (),
     ) -> Command:
         """
-        Command and diagnostics at (t, pose) from the current eta without changing the state.
+        Command and diagnostics at (t, pose) from the current eta without changing the state (shapes as step(); non-finite values give the invalid_input status).
         """
     def reset(
         self,
@@ -1949,7 +1942,7 @@ class Controller:
         obstacles: collections.abc.Sequence[Obstacle] | None = (),
     ) -> ResetReport:
         """
-        Start tracking at t0 [s] from pose [x, y, phi] with reference p_d [m], v_d [m/s]: fixes s = sign(e(t0)), sets eta = 0. ValueError for non-finite input, e1(t0) < e1_min, an initial error outside its funnel, or an invalid obstacle. Reports whether p(t0) is in every safe set.
+        Start tracking at t0 [s] from pose [x, y, phi] with reference p_d [m], v_d [m/s]: fixes s = sign(e(t0)), sets eta = 0. ValueError for non-finite input, e1(t0) < e1_min, an initial error outside its funnel, or an invalid obstacle; TypeError (naming the argument) for a wrong shape. Reports whether p(t0) is in every safe set.
         """
     def set_eta(self, eta: numpy.typing.ArrayLike) -> None:
         """
@@ -1961,11 +1954,11 @@ class Controller:
         pose: numpy.typing.ArrayLike,
         p_d: numpy.typing.ArrayLike,
         v_d: numpy.typing.ArrayLike,
-        obstacles: typing.Any,
+        obstacles: collections.abc.Sequence[Obstacle],
         dt: typing.SupportsFloat | typing.SupportsIndex,
     ) -> Command:
         """
-        One control step at t [s] with hold interval dt [s] > 0: evaluate() then advance(dt). pose [x, y, phi]; p_d [m], v_d [m/s]; obstacles at their current centres ([] for none; None is a TypeError, so that a forgotten obstacle list never gives an unfiltered command). Raises only for the argument types; the step itself never raises.
+        One control step at t [s] with hold interval dt [s] > 0: evaluate() then advance(dt). pose [x, y, phi]; p_d [m], v_d [m/s]; obstacles at their current centres ([] for none; None is a TypeError, so that a forgotten obstacle list never gives an unfiltered command). Raises only for the argument types and shapes (TypeError naming the argument); non-finite values give the invalid_input status.
         """
     @property
     def diagnostics(self) -> Diagnostics:
@@ -2828,9 +2821,9 @@ class JointFilter:
         self,
         u_star: typing.SupportsFloat | typing.SupportsIndex,
         w_star: typing.SupportsFloat | typing.SupportsIndex,
-        a_u: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
-        a_w: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
-        b: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
+        a_u: numpy.typing.ArrayLike,
+        a_w: numpy.typing.ArrayLike,
+        b: numpy.typing.ArrayLike,
     ) -> JointFilterResult:
         """
         Filter (u*, w*) through the rows a_u u + a_w w <= b (array-likes of equal length <= capacity, finite; ValueError otherwise). Returns a JointFilterResult.
@@ -2840,6 +2833,11 @@ class JointFilter:
         """
         the validated configuration
         """
+
+class ScenarioError(ValueError):
+    """
+    A scenario file (or name) is invalid; the message names the file and the key path.
+    """
 
 def auxiliary_gains(
     e: typing.SupportsFloat | typing.SupportsIndex,
@@ -2902,6 +2900,16 @@ def cbf_row(
     CBF (9) and the row A w <= b of QP (11) for the robot at pose moving with surge u [m/s] (the obstacle's position is its current centre); alpha [1/s].
     """
 
+def closest_match(word: str, candidates: collections.abc.Sequence[str]) -> str | None:
+    """
+    The candidate closest to word (fewest edits, within max(1, len / 3)), or None: the did-you-mean of scenario files, the bridge and the CLI.
+    """
+
+def controller_toml(params: ControllerParams, table: str = "controller") -> str:
+    """
+    params as the TOML table [table] (e.g. 'presets.robust') with every field, written through toml++; reads back to the same bits.
+    """
+
 def e1_dot(
     phi_d: typing.SupportsFloat | typing.SupportsIndex,
     e2: typing.SupportsFloat | typing.SupportsIndex,
@@ -2935,8 +2943,8 @@ def eta_step_exact(
 
 def filter_angular_speed(
     w_star: typing.SupportsFloat | typing.SupportsIndex,
-    a: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
-    b: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
+    a: numpy.typing.ArrayLike,
+    b: numpy.typing.ArrayLike,
     w_max: typing.SupportsFloat | typing.SupportsIndex = ...,
     tol: typing.SupportsFloat | typing.SupportsIndex = 1e-09,
 ) -> FilterResult:
@@ -2992,6 +3000,13 @@ def integrate_rk4(
     One RK4 step of eq. (1) with (u [m/s], w [rad/s]) held over dt [s]; pose [x, y, phi] -> ndarray (3,).
     """
 
+def parse_scenario_text(
+    text: str, source: str, reserved: collections.abc.Sequence[str] = ["lcm", "bridge"]
+) -> dict:
+    """
+    Parse and validate the text of a scenario file (io/scenario_file.hpp; schema in data/paper.toml): a dict with name, description, t0, t_final, dt, reference, reference_type, robot_name, initial_pose, wheels, obstacles, obstacle_names, presets (name -> ControllerParams, 'paper' first) and extra (the top-level tables named in reserved, as read, unvalidated). Raises ScenarioError naming `source` and the key path.
+    """
+
 def performance_rho(
     perf: PerformanceParams, elapsed: typing.SupportsFloat | typing.SupportsIndex
 ) -> float:
@@ -3025,6 +3040,23 @@ def reference_radial_speed(
 ) -> float:
     """
     xd' cos(phi_d) + yd' sin(phi_d) [m/s].
+    """
+
+def run_metrics(
+    result: SimulationResult,
+    obstacles: collections.abc.Sequence[Obstacle] | None,
+    *,
+    u_max: typing.SupportsFloat | typing.SupportsIndex = ...,
+    w_max: typing.SupportsFloat | typing.SupportsIndex = ...,
+    limit_rtol: typing.SupportsFloat | typing.SupportsIndex = 1e-09,
+    transient: typing.SupportsFloat | typing.SupportsIndex = 20.0,
+    lag_e1: typing.SupportsFloat | typing.SupportsIndex = 1.0,
+    wheel_arm: typing.SupportsFloat | typing.SupportsIndex = 0.0,
+    wheel_radius: typing.SupportsFloat | typing.SupportsIndex = 0.0,
+    max_wheel_speed: typing.SupportsFloat | typing.SupportsIndex = ...,
+) -> dict:
+    """
+    Safety, funnel, command and tracking figures of a run recorded at every step (run_metrics.hpp), in one pass: per obstacle the min TRUE distance and the first times inside the safe radius / the physical radius (NaN: never); funnel margins 1 - max |q| of the true and measured errors; the first funnel exit; infeasible and filter-active row counts; command maxima and the first limit violation (wheels when wheel_radius > 0); mean |e1| and peak e1 after `transient` [s], the lag time (e1 > lag_e1 with the filter inactive) and the final e1. `obstacles` are those the run was simulated with.
     """
 
 def simulate(

@@ -160,6 +160,14 @@ void wrap_controller(py::module_& m) {
       },
       "inputs tau of eq. (7) per bound (tau * tau_scale)");
   def_scalar(
+      dg, "sigma_bounds",
+      [](const safetrack::Diagnostics& d) {
+        return to_array(
+            {d.err[0].sigma_r, d.err[0].sigma_l, d.err[1].sigma_r, d.err[1].sigma_l});
+      },
+      "safe law: the absorber inputs sigma of eq. (7) per bound, added to tau (0 for the other "
+      "methods; docs/safe_law.md#design-absorber)");
+  def_scalar(
       dg, "gains",
       [](const safetrack::Diagnostics& d) {
         return to_array({d.err[0].gain_r, d.err[0].gain_l, d.err[1].gain_r, d.err[1].gain_l});

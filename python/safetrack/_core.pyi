@@ -1814,6 +1814,11 @@ class Diagnostics:
         error at or beyond its flexible bound (e1, e2)
         """
     @property
+    def sigma_bounds(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        safe law: the absorber inputs sigma of eq. (7) per bound, added to tau (0 for the other methods; docs/safe_law.md#design-absorber)
+        """
+    @property
     def sign(self) -> numpy.typing.NDArray[numpy.float64]:
         """
         s = sign(e(t0))

@@ -250,7 +250,8 @@ class _ClosedLoop:
         out[2] = w
         if self.flexible:
             d = self.ctrl.diagnostics
-            drive = d.tau_bounds - self.kappa * y[3:7]
+            # tau + sigma (sigma: the safe law's absorber, 0 otherwise; tau + 0 == tau exactly)
+            drive = (d.tau_bounds + d.sigma_bounds) - self.kappa * y[3:7]
             # eq. (7) with the raw eta (a linear continuation below 0 that pulls eta back to 0);
             # a gain is inf at or beyond a bound: inf * 0 would be NaN.
             with np.errstate(invalid="ignore"):

@@ -256,9 +256,10 @@ setup_clang() {
 # -fno-sanitize=vptr: UBSan's vptr check reports a false positive inside LCM's lcm-cpp.hpp
 # (a cast of its subscription objects before they are fully typed; not our code, and the bridge
 # does not use those paths beyond subscribe). The allocation counter (malloc interposition) is
-# off: ASan owns malloc.
+# off: ASan owns malloc. .ci/sanitizer-ignorelist.txt lists the third-party functions left
+# uninstrumented, each with its reason.
 build_sanitized() {
-  local flags="-fsanitize=address,undefined,fuzzer-no-link -fno-sanitize=vptr -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g"
+  local flags="-fsanitize=address,undefined,fuzzer-no-link -fno-sanitize=vptr -fno-sanitize-recover=undefined -fsanitize-ignorelist=$ROOT/.ci/sanitizer-ignorelist.txt -fno-omit-frame-pointer -g"
   if [ -f "$SAN_BUILD/CMakeCache.txt" ] && \
      ! grep -q '^CMAKE_GENERATOR:INTERNAL=Ninja$' "$SAN_BUILD/CMakeCache.txt"; then
     rm -rf "$SAN_BUILD"

@@ -361,10 +361,10 @@ TEST_CASE("scenario_file: write -> read gives the same bits") {
   const std::string once = safetrack::io::to_toml_text(safetrack::io::scenario_table(s));
   const safetrack::io::ScenarioFile back = safetrack::io::parse_scenario(once, "back.toml");
   REQUIRE(back.presets.size() == s.presets.size());
-  for (const auto& p : s.presets) {
-    CAPTURE(p.first);
-    REQUIRE(back.preset(p.first) != nullptr);
-    CHECK(same_params(*back.preset(p.first), p.second));
+  for (const auto& named : s.presets) {
+    CAPTURE(named.first);
+    REQUIRE(back.preset(named.first) != nullptr);
+    CHECK(same_params(*back.preset(named.first), named.second));
   }
   CHECK(back.obstacles[0].beta == s.obstacles[0].beta);
   CHECK(back.t_final == s.t_final);

@@ -9,5 +9,9 @@ endif()
 add_executable(safetrack_bench "${SAFETRACK_BENCH_SOURCE}")
 target_link_libraries(safetrack_bench PRIVATE safetrack::safetrack benchmark::benchmark)
 target_compile_options(safetrack_bench PRIVATE $<$<NOT:$<CXX_COMPILER_ID:MSVC>>:-O3>)
-target_compile_definitions(safetrack_bench PRIVATE NDEBUG)
+target_compile_definitions(safetrack_bench PRIVATE NDEBUG
+  SAFETRACK_PAPER_TOML="${PROJECT_SOURCE_DIR}/python/safetrack/data/paper.toml")
+# The presets are read from the shipped scenario file (toml++).
+include("${PROJECT_SOURCE_DIR}/cmake/tomlplusplus.cmake")
+target_link_libraries(safetrack_bench PRIVATE safetrack_tomlplusplus)
 safetrack_warnings(safetrack_bench)

@@ -1,4 +1,7 @@
-// Benchmark of Controller::step (the real-time path) with 1, 3, 10 and 100 obstacles.
+// Benchmark of Controller::step (the real-time path) with 1, 3, 10 and 100 obstacles, for the
+// presets "paper" (the paper's method with this benchmark's limits), "robust" and "safe" of the
+// shipped paper scenario (python/safetrack/data/paper.toml, read when the benchmark starts, so a
+// preset's parameters live in that file only).
 //
 // Two measurements per obstacle count:
 //  * Google Benchmark (mean over many iterations, repetitions give median/stddev);
@@ -10,10 +13,16 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <random>
 #include <vector>
 
+#include "safetrack/io/scenario_file.hpp"
 #include "safetrack/safetrack.hpp"
+
+#include <fstream>
+#include <sstream>
+#include <string>
 
 namespace {
 
@@ -51,6 +60,35 @@ ControllerParams bench_params() {
   return p;
 }
 
+// The benchmarked presets: [0] the paper's method with this benchmark's limits, [1] "robust",
+// [2] "safe" of the shipped paper scenario.
+const char* const kPresetNames[3] = {"paper", "robust", "safe"};
+
+const std::vector<ControllerParams>& presets() {
+  static const std::vector<ControllerParams> all = [] {
+    std::ifstream in(SAFETRACK_PAPER_TOML);
+    if (!in) {
+      std::fprintf(stderr, "cannot read %s\n", SAFETRACK_PAPER_TOML);
+      std::exit(2);
+    }
+    std::stringstream text;
+    text << in.rdbuf();
+    const io::ScenarioFile file = io::parse_scenario(text.str(), SAFETRACK_PAPER_TOML);
+    std::vector<ControllerParams> out{bench_params()};
+    for (const char* name : {"robust", "safe"}) {
+      const ControllerParams* p = file.preset(name);
+      if (p == nullptr) {
+        std::fprintf(stderr, "%s has no preset %s\n", SAFETRACK_PAPER_TOML, name);
+        std::exit(2);
+      }
+      out.push_back(*p);
+      out.back().max_obstacles = std::max<std::size_t>(out.back().max_obstacles, 128);
+    }
+    return out;
+  }();
+  return all;
+}
+
 struct Loop {
   Controller ctrl;
   std::vector<Obstacle> obs, now;
@@ -58,7 +96,8 @@ struct Loop {
   Pose pose{-10.0, -8.0, kPi / 2};
   double t = 0.0, dt = 1e-3;
 
-  explicit Loop(std::size_t n) : ctrl(bench_params()), obs(make_obstacles(n)), now(obs) {
+  explicit Loop(std::size_t n, std::size_t preset = 0)
+      : ctrl(presets().at(preset)), obs(make_obstacles(n)), now(obs) {
     restart();
   }
   void restart() {
@@ -83,7 +122,9 @@ struct Loop {
 // Step + plant + obstacle motion per iteration (PauseTiming costs more than a step; the
 // percentile harness below times the step alone).
 void BM_StepWithPlant(benchmark::State& state) {
-  Loop loop(static_cast<std::size_t>(state.range(0)));
+  const auto preset = static_cast<std::size_t>(state.range(0));
+  state.SetLabel(kPresetNames[preset]);
+  Loop loop(static_cast<std::size_t>(state.range(1)), preset);
   for (auto _ : state) {
     loop.move();
     const Command c = loop.step();
@@ -168,7 +209,7 @@ void BM_JointRowsAndFilter(benchmark::State& state) {
   }
 }
 
-BENCHMARK(BM_StepWithPlant)->Arg(1)->Arg(3)->Arg(10)->Arg(100);
+BENCHMARK(BM_StepWithPlant)->ArgsProduct({{0, 1, 2}, {1, 3, 10, 100}})->ArgNames({"preset", "obstacles"});
 BENCHMARK(BM_Filter)->Arg(1)->Arg(3)->Arg(10)->Arg(100);
 BENCHMARK(BM_JointFilter)->Arg(1)->Arg(3)->Arg(10)->Arg(100);
 BENCHMARK(BM_JointRowsAndFilter)->Arg(1)->Arg(3)->Arg(10)->Arg(100);
@@ -193,9 +234,10 @@ void percentile_report(std::size_t samples) {
   const double overhead = percentile(empty, 0.5);
   std::printf("\nPer-call step() latency, %zu timed calls each along a closed-loop run\n", samples);
   std::printf("(steady_clock, median empty-region cost %.3f us subtracted)\n", overhead);
-  std::printf("%10s %12s %12s %12s\n", "obstacles", "median_us", "p99_us", "max_us");
+  std::printf("%8s %10s %12s %12s %12s\n", "preset", "obstacles", "median_us", "p99_us", "max_us");
+  for (std::size_t preset = 0; preset < 3; ++preset)
   for (std::size_t n : {1, 3, 10, 100}) {
-    Loop loop(n);
+    Loop loop(n, preset);
     std::vector<double> us(samples);
     for (std::size_t i = 0; i < 2000; ++i) loop.plant(loop.step());  // warm-up
     for (auto& x : us) {
@@ -211,7 +253,7 @@ void percentile_report(std::size_t samples) {
     const double med = percentile(copy, 0.5);
     const double p99 = percentile(copy, 0.99);
     const double mx = *std::max_element(us.begin(), us.end());
-    std::printf("%10zu %12.3f %12.3f %12.3f\n", n, med, p99, mx);
+    std::printf("%8s %10zu %12.3f %12.3f %12.3f\n", kPresetNames[preset], n, med, p99, mx);
   }
 }
 

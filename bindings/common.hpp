@@ -44,6 +44,12 @@ struct TrajectoryIn {
   safetrack::Trajectory value;
 };
 
+//! A reference-trajectory argument as given, converted by as_trajectory (a named TypeError);
+//! the stub shows the trajectory types it accepts.
+struct TrajectoryArg {
+  py::object obj;
+};
+
 //! Read exactly n doubles from a list/tuple, a float64 buffer (numpy fast path) or, when
 //! `convert` is set, anything numpy.asarray(dtype=float) accepts. Returns false on mismatch.
 inline bool load_doubles(py::handle src, bool convert, double* out, std::size_t n) {
@@ -479,6 +485,16 @@ struct type_caster<safetrack_py::TrajectoryIn> {
 };
 
 template <>
+struct type_caster<safetrack_py::TrajectoryArg> {
+  PYBIND11_TYPE_CASTER(safetrack_py::TrajectoryArg, make_caster<safetrack_py::TrajectoryIn>::name);
+  bool load(handle src, bool) {
+    if (!src) return false;
+    value.obj = reinterpret_borrow<object>(src);
+    return true;
+  }
+};
+
+template <>
 struct type_caster<safetrack_py::ObstaclesIn> {
   PYBIND11_TYPE_CASTER(safetrack_py::ObstaclesIn,
                        const_name("collections.abc.Sequence[") +
@@ -538,6 +554,19 @@ ObstaclesIn as_obstacles(const ObstaclesArg<AllowNone>& a, const char* fn, const
                                     : " must be a sequence of Obstacle ([] for none), got ") +
                          describe_array_like(o));
   return py::detail::cast_op<ObstaclesIn&&>(std::move(c));
+}
+
+//! A reference trajectory argument: TypeError naming the function and the argument when it is
+//! not a trajectory (Sinusoid, Line, Circle, Lemniscate, SampledTrajectory or Trajectory).
+inline safetrack::Trajectory as_trajectory(const TrajectoryArg& a, const char* fn,
+                                           const char* name) {
+  py::detail::make_caster<TrajectoryIn> c;
+  if (a.obj.is_none() || !c.load(a.obj, true))
+    throw py::type_error(std::string(fn) + ": " + name +
+                         " must be a trajectory (Sinusoid, Line, Circle, Lemniscate, "
+                         "SampledTrajectory or Trajectory), got " +
+                         py::str(py::type::handle_of(a.obj).attr("__name__")).cast<std::string>());
+  return py::detail::cast_op<TrajectoryIn&&>(std::move(c)).value;
 }
 
 }  // namespace safetrack_py

@@ -285,6 +285,11 @@ void wrap_controller(py::module_& m) {
         return to_array(e.begin(), 4);
       },
       "Auxiliary states eta (1r, 1l, 2r, 2l), eq. (7), for the next step's time.");
+  ctl.def_property_readonly("e2_rewinds", &Controller::e2_rewinds,
+                            "Safe law: times step() took e2 on its other branch since reset "
+                            "(docs/safe_law.md, 3.11).");
+  ctl.def_property_readonly("e2_lifted", &Controller::e2_lifted,
+                            "Safe law: the lifted e2 the next step starts from [rad].");
   ctl.def(
       "set_eta",
       [](Controller& c, const ArrayLike& eta) {

@@ -90,6 +90,11 @@ void wrap_scenario_file(py::module_& m) {
   py::register_exception<io::ScenarioFileError>(m, "ScenarioError", PyExc_ValueError);
   m.attr("ScenarioError").attr("__doc__") =
       "A scenario file (or name) is invalid; the message names the file and the key path.";
+  // The preset names of io/scenario_file.hpp, the one place they are set (safetrack.scenarios
+  // re-exports them): the file's [controller] table, and the preset every tool runs when none
+  // is named and the file defines it.
+  m.attr("BASE_PRESET") = io::kBasePreset;
+  m.attr("DEFAULT_PRESET") = io::kDefaultPreset;
 
   m.def(
       "parse_scenario_text",

@@ -268,7 +268,7 @@ void wrap_simulate(py::module_& m) {
   const safetrack::SimulationOptions defaults{};
   m.def(
       "simulate",
-      [](const safetrack::ControllerParams& params, const TrajectoryIn& reference,
+      [](const safetrack::ControllerParams& params, const TrajectoryArg& reference,
          const ObstaclesArg<true>& obstacles_in, const ArrayLike& initial_pose, double t_final,
          double dt, double t0, const std::variant<Integrator, std::string>& integrator,
          int substeps, std::size_t record_every, std::optional<std::uint32_t> stop_on,
@@ -287,7 +287,7 @@ void wrap_simulate(py::module_& m) {
         opt.sensing = sensing;
         // Copies taken with the GIL held; the C++ run releases it.
         const safetrack::ControllerParams p = params;
-        const safetrack::Trajectory& ref = reference.value;  // already a copy
+        const safetrack::Trajectory ref = as_trajectory(reference, fn, "reference");  // a copy
         const std::vector<safetrack::Obstacle> obs = obstacles.v;
         SimulationResult r;
         {

@@ -54,6 +54,8 @@ FIXUPS: tuple[tuple[str, str], ...] = (
     # py::args / py::kwargs of the forwarding methods (safetrack.results) are untyped too.
     ("(self, *args, **kwargs) -> typing.Any:",
      "(self, *args: typing.Any, **kwargs: typing.Any) -> typing.Any:"),
+    # py::pickle's __setstate__ argument is the state __getstate__ returned.
+    ("def __setstate__(self, arg0: ", "def __setstate__(self, state: "),
     # The ndarray overload of wrap_angle overlaps the array-like one (mypy's overload check).
     (_WRAP := "def wrap_angle(a: numpy.typing.NDArray[numpy.float64]) -> "
               "numpy.typing.NDArray[numpy.float64]:",
@@ -140,11 +142,19 @@ def ruff_format(text: str) -> str:
     return proc.stdout
 
 
+#: A property setter's argument: pybind11 names it arg0 (or arg1 after a py::is_method), which
+#: is what an IDE shows for `obj.field = ...`; it is the new value.
+_SETTER_ARG = re.compile(r"(@(\w+)\.setter\n\s+def \2\(\s*self, )arg[01]:")
+
+
 def fixup(text: str) -> str:
     for old, new in FIXUPS:
         if old not in text:
             raise SystemExit(f"gen_stubs: fix-up target not found (update FIXUPS): {old}")
         text = text.replace(old, new)
+    text, n = _SETTER_ARG.subn(r"\1value:", text)
+    if n == 0:
+        raise SystemExit("gen_stubs: no property setter found (update _SETTER_ARG)")
     return text
 
 

@@ -21,7 +21,8 @@
 //!   rate_hz            = 1 / scenario.dt   fixed-rate step rate, and the rate of the zero
 //!                                    commands published while not controlling
 //!   watchdog_timeout   = 0.05        [s] no valid robot pose for longer -> zero commands
-//!   preset             = ""          "" = "robust" if the file has it, else "paper" ([controller])
+//!   preset             = ""          "" = "safe" (io::kDefaultPreset) if the file has it, else
+//!                                    "paper" ([controller])
 //!   method             = ""          overrides the preset's method when not empty
 //!   reference_source   = "config"    [reference] of the file, or "stream" (reference_t samples)
 //!   reference_timeout  = 0.5         [s] stream only: a sample older than this -> zero command
@@ -148,8 +149,8 @@ struct BridgeConfig {
   Mode mode = Mode::on_pose;
   double rate_hz = 100.0;
   double watchdog_timeout = 0.05;
-  //! "" (the default) = "robust" when the file defines it, else "paper" ([controller]): the
-  //! same default preset as safetrack simulate, hil and campaign (safetrack.scenarios).
+  //! "" (the default) = io::kDefaultPreset ("safe") when the file defines it, else "paper"
+  //! ([controller]): the same default preset as safetrack simulate, hil and campaign.
   std::string preset;
   std::string method;  //!< "" = the preset's
   ReferenceSource reference_source = ReferenceSource::config;

@@ -138,6 +138,10 @@ class Controller {
   double t0() const { return t0_; }
   //! eta in the order (1r, 1l, 2r, 2l).
   std::array<double, 4> eta() const { return eta_; }
+  //! Safe law: how many times step() took e2 on its other branch since reset (3.11).
+  std::uint64_t e2_rewinds() const { return rewinds_; }
+  //! Safe law: the lifted e2 the next evaluate() starts from [rad] (the last step's, rewound).
+  double e2_lifted() const { return e2_last_; }
   //! Overwrite eta (for continuous-time integration of eq. 7 by an external solver). Each >= 0.
   void set_eta(const std::array<double, 4>& eta) {
     for (std::size_t i = 0; i < 4; ++i)
@@ -211,6 +215,7 @@ class Controller {
     w_prev_ = 0.0;
     phi_d_last_ = te.phi_d;
     e2_last_ = te.e2;
+    rewinds_ = 0;
     reset_ = true;
     return rep;
   }
@@ -290,6 +295,7 @@ class Controller {
       eta_[2 * i + 1] =
           eta_step_exact(eta_[2 * i + 1], s.gain_l, kappa[i], s.tau_l + s.sigma_l, dt);
     }
+    if (params_.method == Method::safe && std::abs(e2_last_) > kRewind) rewind_e2();
   }
 
  private:
@@ -481,6 +487,24 @@ class Controller {
   static constexpr double kRefQ[2] = {0.95, 0.8};
   static constexpr double kRho0Floor = 0.1;      //!< m: rho_0 >= rho_inf (1 + m)
   static constexpr double kFollow = 0.5;         //!< gamma: share of the speed the bounds may use
+  //! |lifted e2| beyond which the heading error is taken on its other branch (3.11) [rad]: a
+  //! quarter turn of hysteresis past pi, so that a heading near the back cannot switch to and fro.
+  static constexpr double kRewind = 1.25 * kPi;
+
+  //! Safe law (docs/safe_law.md, 3.11): the lifted e2 has wound past kRewind (an avoidance turned
+  //! the robot more than a half turn away from phi_d), so the law would unwind it the long way,
+  //! against the obstacle it just turned from. Take e2 on its branch within (-0.75 pi, 0.75 pi)
+  //! instead (the same heading) and restart e2's auxiliary states as reset does (3.4): e2 at the
+  //! centre of its flexible band, eta_2r, eta_2l >= 0.
+  void rewind_e2() noexcept {
+    const double e = e2_last_ - std::copysign(2.0 * kPi, e2_last_);
+    const InflexibleBounds& b = diag_.err[1].inflexible;
+    const double twice_centre = b.e_r - b.e_l;  // upper + lower bound
+    eta_[2] = std::max(0.0, 2.0 * e - twice_centre);
+    eta_[3] = std::max(0.0, twice_centre - 2.0 * e);
+    e2_last_ = e;
+    ++rewinds_;
+  }
 
   //! The joint filter's weights q = 1 / limit^2 (1 for no limit; q_u times surge_weight),
   //! clipped to its range.
@@ -503,10 +527,13 @@ class Controller {
   void build_funnels(const double e[2], const ReferenceSample& ref, std::array<double, 4>& eta0) {
     const ControllerParams& P = params_;
     const double k = kNoiseSigmas, sp = P.position_noise, sh = P.heading_noise;
-    // The stand-off also keeps the bearing rate of the reference, |p_d'| / e1, within w_max.
+    // The stand-off also keeps the worst-case bearing rate of the reference, |p_d'| / e1 (the
+    // reference moving across the line of sight), within standoff_rate_ratio w_max.
     const double vd0 = ref.velocity.norm();
-    const double e1n = std::max({0.5 * P.perf_1.rho_inf, k * sp, sp / kNoiseHeading,
-                                 std::isfinite(P.w_max) && P.w_max > 0.0 ? vd0 / P.w_max : 0.0});
+    const double e1n =
+        std::max({0.5 * P.perf_1.rho_inf, k * sp, sp / kNoiseHeading,
+                  std::isfinite(P.w_max) && P.w_max > 0.0
+                      ? vd0 / (P.standoff_rate_ratio * P.w_max) : 0.0});
     double w2 = k * (sh + (sp > 0.0 ? sp / (e1n - k * sp) : 0.0));
     if (std::isfinite(P.w_max)) w2 += P.sensing_delay * P.w_max;
     e1_nominal_ = e1n;
@@ -648,6 +675,7 @@ class Controller {
   PerformanceParams perf_[2];  //!< the performance functions in use (see performance())
   double e1_nominal_ = 0.0;    //!< safe law: e1_n [m]
   double e2_last_ = 0.0;       //!< safe law: lifted e2 of the last step [rad]
+  std::uint64_t rewinds_ = 0;  //!< safe law: branch switches of e2 since reset (3.11)
   double dt_hold_ = 0.0;       //!< the hold interval of the current step (0 for evaluate alone)
   double w_prev_ = 0.0;
   bool reset_ = false;

@@ -109,7 +109,10 @@ struct Field {
   X(double, heading_noise, 0.0, ranges::non_negative, "rad",                                    \
     "safe law: declared std of the measured heading")                                          \
   X(double, sensing_delay, 0.0, ranges::non_negative, "s",                                      \
-    "safe law: declared age of the measured pose (latency)")
+    "safe law: declared age of the measured pose (latency)")                                    \
+  X(double, standoff_rate_ratio, 1.0, ranges::positive, "-",                                    \
+    "safe law: the e1 stand-off e1_n is at least |p_d'(t0)| / (standoff_rate_ratio w_max), the " \
+    "reference's bearing rate at e1_n in units of w_max (docs/safe_law.md, 3.5)")
 // clang-format on
 
 //! Controller parameters: a plain struct generated from SAFETRACK_CONTROLLER_PARAMS (see the

@@ -230,6 +230,9 @@ inline SimulationResult simulate(const ControllerParams& params, const Trajector
         // phi_d is undefined at the reference: the controller's held value there
         truth.phi_d = truth.e1 < p.e1_min ? d.phi_d : std::atan2(truth.ye, truth.xe);
         truth.e2 = wrap_angle(truth.phi_d - pose.phi);
+        // The safe law's e2 is lifted (may exceed pi): the true e2 on the branch of the one
+        // the controller saw, so that both are judged against the same band.
+        if (p.method == Method::safe) truth.e2 = d.err[1].e + wrap_angle(truth.e2 - d.err[1].e);
         res.record(pose, d, seen, &truth);
       }
     }

@@ -17,11 +17,13 @@ import numpy.typing
 
 __all__: list[str] = [
     "AuxiliaryGains",
+    "BASE_PRESET",
     "CbfRow",
     "Circle",
     "Command",
     "Controller",
     "ControllerParams",
+    "DEFAULT_PRESET",
     "Diagnostics",
     "DifferentialWheels",
     "FilterResult",
@@ -322,42 +324,42 @@ class PerformanceParams:
         """
         Readable representation listing every field.
         """
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, state: tuple) -> None: ...
     @property
     def delta_l(self) -> float:
         """
         delta_l (lower side); in [0, 1]
         """
     @delta_l.setter
-    def delta_l(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def delta_l(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def delta_r(self) -> float:
         """
         delta_r (upper side); in [0, 1]
         """
     @delta_r.setter
-    def delta_r(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def delta_r(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def mu(self) -> float:
         """
         decay rate mu [1/s]; in (0, inf)
         """
     @mu.setter
-    def mu(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def mu(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def rho_0(self) -> float:
         """
         rho(t0), also > rho_inf [m or rad]; in (0, inf)
         """
     @rho_0.setter
-    def rho_0(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def rho_0(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def rho_inf(self) -> float:
         """
         lim rho(t) [m or rad]; in [0, inf)
         """
     @rho_inf.setter
-    def rho_inf(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def rho_inf(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
 
 class ControllerParams:
     """
@@ -379,6 +381,7 @@ class ControllerParams:
     def __getstate__(
         self,
     ) -> tuple[
+        typing.Any,
         typing.Any,
         typing.Any,
         typing.Any,
@@ -435,6 +438,7 @@ class ControllerParams:
         position_noise: typing.SupportsFloat | typing.SupportsIndex = 0.0,
         heading_noise: typing.SupportsFloat | typing.SupportsIndex = 0.0,
         sensing_delay: typing.SupportsFloat | typing.SupportsIndex = 0.0,
+        standoff_rate_ratio: typing.SupportsFloat | typing.SupportsIndex = 1.0,
     ) -> None:
         """
         Create parameters; every field is a keyword argument with the C++ default (not validated here).
@@ -443,7 +447,7 @@ class ControllerParams:
         """
         Readable representation listing every field.
         """
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, state: tuple) -> None: ...
     def copy(self) -> ControllerParams:
         """
         A copy.
@@ -462,168 +466,175 @@ class ControllerParams:
         class-K gain, alpha(h) = alpha h in (10) [1/s]; in (0, inf)
         """
     @alpha.setter
-    def alpha(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def alpha(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def beta_ratio(self) -> float:
         """
         safe law: heading weight of the asymmetric CBF, beta = max(beta_o, beta_ratio (R_o + rho_o)^2) (docs/safe_law.md#asym-row); in [0, inf)
         """
     @beta_ratio.setter
-    def beta_ratio(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def beta_ratio(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def cos_e2_min(self) -> float:
         """
         floor on cos(e2) in u* = A / cos(e2); in (0, 1)
         """
     @cos_e2_min.setter
-    def cos_e2_min(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def cos_e2_min(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def e1_min(self) -> float:
         """
         e1 floor for phi_d, phi_d' [m]; in (0, inf)
         """
     @e1_min.setter
-    def e1_min(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def e1_min(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def heading_noise(self) -> float:
         """
         safe law: declared std of the measured heading [rad]; in [0, inf)
         """
     @heading_noise.setter
-    def heading_noise(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def heading_noise(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def iota(self) -> float:
         """
         iota of eq. (7): tau > 0 while d_o < iota R_o; in (1, inf)
         """
     @iota.setter
-    def iota(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def iota(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def kappa_1(self) -> float:
         """
         kappa_1 of eq. (7) [1/s]; in (0, inf)
         """
     @kappa_1.setter
-    def kappa_1(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def kappa_1(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def kappa_2(self) -> float:
         """
         kappa_2 of eq. (7) [1/s]; in (0, inf)
         """
     @kappa_2.setter
-    def kappa_2(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def kappa_2(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def l_1(self) -> float:
         """
         L_1 of eq. (8) [1/s]; in (0, inf)
         """
     @l_1.setter
-    def l_1(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def l_1(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def l_2(self) -> float:
         """
         L_2 of eq. (8) [1/s]; in (0, inf)
         """
     @l_2.setter
-    def l_2(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def l_2(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def max_obstacles(self) -> int:
         """
         capacity preallocated for step(); in [1, 1000000]
         """
     @max_obstacles.setter
-    def max_obstacles(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def max_obstacles(self, value: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
     def method(self) -> Method:
         """
         which controller of the paper's comparison; one of proposed, inflexible, no_filter, safe (Method or its name)
         """
     @method.setter
-    def method(self, arg1: Method | str) -> None: ...
+    def method(self, value: Method | str) -> None: ...
     @property
     def perf_1(self) -> PerformanceParams:
         """
         performance function of e1, eq. (3): rho_0 = 13, rho_inf = 0.5, mu = 0.2, delta = 0.6 [m]
         """
     @perf_1.setter
-    def perf_1(self, arg0: PerformanceParams) -> None: ...
+    def perf_1(self, value: PerformanceParams) -> None: ...
     @property
     def perf_2(self) -> PerformanceParams:
         """
         performance function of e2, eq. (3): rho_0 = 1, rho_inf = 0.1, mu = 0.2, delta = 0.6 [rad]
         """
     @perf_2.setter
-    def perf_2(self, arg0: PerformanceParams) -> None: ...
+    def perf_2(self, value: PerformanceParams) -> None: ...
     @property
     def position_noise(self) -> float:
         """
         safe law: declared std of the measured x and y (sizes funnels and the safety margin) [m]; in [0, inf)
         """
     @position_noise.setter
-    def position_noise(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def position_noise(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def q_max(self) -> float:
         """
         saturation of |N/S| in (6); in (0, 1)
         """
     @q_max.setter
-    def q_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def q_max(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def sensing_delay(self) -> float:
         """
         safe law: declared age of the measured pose (latency) [s]; in [0, inf)
         """
     @sensing_delay.setter
-    def sensing_delay(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def sensing_delay(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def standoff_rate_ratio(self) -> float:
+        """
+        safe law: the e1 stand-off e1_n is at least |p_d'(t0)| / (standoff_rate_ratio w_max), the reference's bearing rate at e1_n in units of w_max (docs/safe_law.md, 3.5); in (0, inf)
+        """
+    @standoff_rate_ratio.setter
+    def standoff_rate_ratio(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def surge_law(self) -> SurgeLaw:
         """
         form of u* in eq. (8); one of exact, previous_u (SurgeLaw or its name)
         """
     @surge_law.setter
-    def surge_law(self, arg1: SurgeLaw | str) -> None: ...
+    def surge_law(self, value: SurgeLaw | str) -> None: ...
     @property
     def surge_weight(self) -> float:
         """
         safe law: cost of a surge change against a turn in the joint filter, q_u = surge_weight / u_max^2, q_w = 1 / w_max^2 (docs/safe_law.md#design-filter); in [1e-06, 1000000]
         """
     @surge_weight.setter
-    def surge_weight(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def surge_weight(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def tau_combination(self) -> TauCombination:
         """
         several obstacles: the sum or the max of their eq. (7) inputs; one of sum, max (TauCombination or its name)
         """
     @tau_combination.setter
-    def tau_combination(self, arg1: TauCombination | str) -> None: ...
+    def tau_combination(self, value: TauCombination | str) -> None: ...
     @property
     def tau_max(self) -> float:
         """
         cap on each obstacle's tau (finite inside R_o); in (0, inf)
         """
     @tau_max.setter
-    def tau_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def tau_max(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def tau_scale(self) -> numpy.typing.NDArray[numpy.float64]:
         """
         factor on tau for each bound, order (1r, 1l, 2r, 2l); the paper: all 1; each in [0, inf). Reads as a read-only ndarray (4,) copy; assign a sequence of 4 to change it.
         """
     @tau_scale.setter
-    def tau_scale(self, arg1: numpy.typing.ArrayLike) -> None: ...
+    def tau_scale(self, value: numpy.typing.ArrayLike) -> None: ...
     @property
     def u_max(self) -> float:
         """
         |u| <= u_max (inf: no limit) [m/s]; in (0, inf]
         """
     @u_max.setter
-    def u_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def u_max(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def w_max(self) -> float:
         """
         |w| <= w_max (inf: no limit); a hard box in (11) [rad/s]; in (0, inf]
         """
     @w_max.setter
-    def w_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def w_max(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
 
 class Obstacle:
     """
@@ -653,7 +664,7 @@ class Obstacle:
         """
         Readable representation listing every field.
         """
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, state: tuple) -> None: ...
     def at(self, t: typing.SupportsFloat | typing.SupportsIndex) -> Obstacle:
         """
         A copy whose position is the centre at time t (what Controller.step expects at t).
@@ -678,35 +689,35 @@ class Obstacle:
         beta_o [m^2], >= 0, weight of the heading term in (9)
         """
     @beta.setter
-    def beta(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def beta(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def margin(self) -> float:
         """
         rho_o [m], >= 0; the safe distance is R_o + rho_o
         """
     @margin.setter
-    def margin(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def margin(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def position(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
         """
         centre p_o at t = 0 [m], ndarray (2,)
         """
     @position.setter
-    def position(self, arg1: numpy.typing.ArrayLike) -> None: ...
+    def position(self, value: numpy.typing.ArrayLike) -> None: ...
     @property
     def radius(self) -> float:
         """
         R_o [m], > 0
         """
     @radius.setter
-    def radius(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def radius(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def velocity(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
         """
         p_o' [m/s], ndarray (2,)
         """
     @velocity.setter
-    def velocity(self, arg1: numpy.typing.ArrayLike) -> None: ...
+    def velocity(self, value: numpy.typing.ArrayLike) -> None: ...
 
 class Sinusoid:
     """
@@ -736,7 +747,7 @@ class Sinusoid:
         """
         Readable representation listing every field.
         """
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, state: tuple) -> None: ...
     def sample(
         self, t: typing.SupportsFloat | typing.SupportsIndex
     ) -> tuple[numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.float64]]:
@@ -755,35 +766,35 @@ class Sinusoid:
         [m]
         """
     @amplitude.setter
-    def amplitude(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def amplitude(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def omega(self) -> float:
         """
         [rad/s]
         """
     @omega.setter
-    def omega(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def omega(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def vx(self) -> float:
         """
         [m/s]
         """
     @vx.setter
-    def vx(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def vx(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def x0(self) -> float:
         """
         [m]
         """
     @x0.setter
-    def x0(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def x0(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def y0(self) -> float:
         """
         [m]
         """
     @y0.setter
-    def y0(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def y0(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
 
 class Line:
     """
@@ -810,7 +821,7 @@ class Line:
         """
         Readable representation listing every field.
         """
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, state: tuple) -> None: ...
     def sample(
         self, t: typing.SupportsFloat | typing.SupportsIndex
     ) -> tuple[numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.float64]]:
@@ -829,14 +840,14 @@ class Line:
         [m], ndarray (2,)
         """
     @start.setter
-    def start(self, arg1: numpy.typing.ArrayLike) -> None: ...
+    def start(self, value: numpy.typing.ArrayLike) -> None: ...
     @property
     def velocity(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
         """
         [m/s], ndarray (2,)
         """
     @velocity.setter
-    def velocity(self, arg1: numpy.typing.ArrayLike) -> None: ...
+    def velocity(self, value: numpy.typing.ArrayLike) -> None: ...
 
 class Circle:
     """
@@ -865,7 +876,7 @@ class Circle:
         """
         Readable representation listing every field.
         """
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, state: tuple) -> None: ...
     def sample(
         self, t: typing.SupportsFloat | typing.SupportsIndex
     ) -> tuple[numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.float64]]:
@@ -884,28 +895,28 @@ class Circle:
         [m], ndarray (2,)
         """
     @center.setter
-    def center(self, arg1: numpy.typing.ArrayLike) -> None: ...
+    def center(self, value: numpy.typing.ArrayLike) -> None: ...
     @property
     def omega(self) -> float:
         """
         [rad/s]
         """
     @omega.setter
-    def omega(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def omega(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def phase(self) -> float:
         """
         [rad]
         """
     @phase.setter
-    def phase(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def phase(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def radius(self) -> float:
         """
         [m]
         """
     @radius.setter
-    def radius(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def radius(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
 
 class Lemniscate:
     """
@@ -933,7 +944,7 @@ class Lemniscate:
         """
         Readable representation listing every field.
         """
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, state: tuple) -> None: ...
     def sample(
         self, t: typing.SupportsFloat | typing.SupportsIndex
     ) -> tuple[numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.float64]]:
@@ -952,21 +963,21 @@ class Lemniscate:
         half width [m]
         """
     @a.setter
-    def a(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def a(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def center(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
         """
         [m], ndarray (2,)
         """
     @center.setter
-    def center(self, arg1: numpy.typing.ArrayLike) -> None: ...
+    def center(self, value: numpy.typing.ArrayLike) -> None: ...
     @property
     def omega(self) -> float:
         """
         [rad/s]
         """
     @omega.setter
-    def omega(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def omega(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
 
 class SampledTrajectory:
     """
@@ -995,7 +1006,7 @@ class SampledTrajectory:
         times (N,) strictly increasing [s], positions (N, 2) [m], velocities (N, 2) [m/s] (None: central differences). ValueError for inconsistent or non-finite input.
         """
     def __repr__(self) -> str: ...
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, state: tuple) -> None: ...
     def sample(
         self, t: typing.SupportsFloat | typing.SupportsIndex
     ) -> tuple[numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.float64]]:
@@ -1050,7 +1061,7 @@ class Trajectory:
         A copy.
         """
     def __repr__(self) -> str: ...
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, state: tuple) -> None: ...
     def sample(
         self, t: typing.SupportsFloat | typing.SupportsIndex
     ) -> tuple[numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.float64]]:
@@ -1092,42 +1103,42 @@ class TrackingErrors:
         """
         Readable representation listing every field.
         """
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, state: tuple) -> None: ...
     @property
     def e1(self) -> float:
         """
         distance error hypot(xe, ye) [m], eq. (2)
         """
     @e1.setter
-    def e1(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def e1(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def e2(self) -> float:
         """
         heading error wrap(phi_d - phi) in (-pi, pi] [rad], eq. (2)
         """
     @e2.setter
-    def e2(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def e2(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def phi_d(self) -> float:
         """
         desired heading atan2(ye, xe) [rad]
         """
     @phi_d.setter
-    def phi_d(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def phi_d(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def xe(self) -> float:
         """
         x_d - x [m]
         """
     @xe.setter
-    def xe(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def xe(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def ye(self) -> float:
         """
         y_d - y [m]
         """
     @ye.setter
-    def ye(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def ye(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
 
 class InflexibleBounds:
     """
@@ -1149,49 +1160,49 @@ class InflexibleBounds:
         """
         Readable representation listing every field.
         """
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, state: tuple) -> None: ...
     @property
     def e_l(self) -> float:
         """
         lower bound is -e_l
         """
     @e_l.setter
-    def e_l(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def e_l(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def e_l_dot(self) -> float:
         """
         e_l' [1/s]
         """
     @e_l_dot.setter
-    def e_l_dot(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def e_l_dot(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def e_r(self) -> float:
         """
         upper bound +e_r
         """
     @e_r.setter
-    def e_r(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def e_r(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def e_r_dot(self) -> float:
         """
         e_r' [1/s]
         """
     @e_r_dot.setter
-    def e_r_dot(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def e_r_dot(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def rho(self) -> float:
         """
         rho(t), eq. (3)
         """
     @rho.setter
-    def rho(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def rho(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def rho_dot(self) -> float:
         """
         rho'(t)
         """
     @rho_dot.setter
-    def rho_dot(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def rho_dot(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
 
 class Transformed:
     """
@@ -1213,49 +1224,49 @@ class Transformed:
         """
         Readable representation listing every field.
         """
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, state: tuple) -> None: ...
     @property
     def lam(self) -> float:
         """
         Lambda = d zeta / d e
         """
     @lam.setter
-    def lam(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def lam(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def lam_l(self) -> float:
         """
         Lambda_l = d zeta / d ebar_l (> 0)
         """
     @lam_l.setter
-    def lam_l(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def lam_l(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def lam_r(self) -> float:
         """
         Lambda_r = d zeta / d ebar_r (< 0)
         """
     @lam_r.setter
-    def lam_r(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def lam_r(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def q(self) -> float:
         """
         normalised position N / S in (-1, 1) (clipped when saturated)
         """
     @q.setter
-    def q(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def q(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def saturated(self) -> bool:
         """
         the error is at or beyond a flexible bound (or the band is empty)
         """
     @saturated.setter
-    def saturated(self, arg0: bool) -> None: ...
+    def saturated(self, value: bool) -> None: ...
     @property
     def zeta(self) -> float:
         """
         transformed error, eq. (6)
         """
     @zeta.setter
-    def zeta(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def zeta(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
 
 class AuxiliaryGains:
     """
@@ -1275,21 +1286,21 @@ class AuxiliaryGains:
         """
         Readable representation listing every field.
         """
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, state: tuple) -> None: ...
     @property
     def c_l(self) -> float:
         """
         c_l [-]
         """
     @c_l.setter
-    def c_l(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def c_l(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def c_r(self) -> float:
         """
         c_r [-]
         """
     @c_r.setter
-    def c_r(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def c_r(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
 
 class CbfRow:
     """
@@ -1311,49 +1322,49 @@ class CbfRow:
         """
         Readable representation listing every field.
         """
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, state: tuple) -> None: ...
     @property
     def a(self) -> float:
         """
         A_o = -beta_o sin(2 (phi - phi_o)) [m^2]
         """
     @a.setter
-    def a(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def a(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def b(self) -> float:
         """
         b_o = 2 (p - p_o).(p' - p_o') - beta_o sin(2 (phi - phi_o)) phi_o' + alpha h_o [m^2/s]
         """
     @b.setter
-    def b(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def b(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def distance(self) -> float:
         """
         d_o = |p - p_o| [m]
         """
     @distance.setter
-    def distance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def distance(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def h(self) -> float:
         """
         h_o, eq. (9) [m^2]
         """
     @h.setter
-    def h(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def h(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def phi_o(self) -> float:
         """
         bearing atan2(yo - y, xo - x) [rad]
         """
     @phi_o.setter
-    def phi_o(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def phi_o(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def phi_o_dot(self) -> float:
         """
         phi_o' [rad/s]
         """
     @phi_o_dot.setter
-    def phi_o_dot(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def phi_o_dot(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
 
 class FilterResult:
     """
@@ -1377,56 +1388,56 @@ class FilterResult:
         """
         Readable representation listing every field.
         """
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, state: tuple) -> None: ...
     @property
     def feasible(self) -> bool:
         """
         QP (11) with the box has a solution
         """
     @feasible.setter
-    def feasible(self, arg0: bool) -> None: ...
+    def feasible(self, value: bool) -> None: ...
     @property
     def lower(self) -> float:
         """
         max over A<0 rows of b/A (-inf when none) [rad/s]
         """
     @lower.setter
-    def lower(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def lower(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def max_violation(self) -> float:
         """
         max_k (A_k w - b_k)_+ at the returned w [m^2/s]
         """
     @max_violation.setter
-    def max_violation(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def max_violation(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def modified(self) -> bool:
         """
         w != w*
         """
     @modified.setter
-    def modified(self, arg0: bool) -> None: ...
+    def modified(self, value: bool) -> None: ...
     @property
     def upper(self) -> float:
         """
         min over A>0 rows of b/A (+inf when none) [rad/s]
         """
     @upper.setter
-    def upper(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def upper(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def violated(self) -> int:
         """
         rows with A w - b > tol (1 + |b|)
         """
     @violated.setter
-    def violated(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def violated(self, value: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
     def w(self) -> float:
         """
         filtered angular speed w_opt [rad/s]
         """
     @w.setter
-    def w(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def w(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
 
 class Command:
     """
@@ -1452,14 +1463,14 @@ class Command:
         Unpack as u, w, status = command.
         """
     def __repr__(self) -> str: ...
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, state: tuple) -> None: ...
     @property
     def status(self) -> int:
         """
         status bits (safetrack.status / Status)
         """
     @status.setter
-    def status(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def status(self, value: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
     def status_string(self) -> str:
         """
@@ -1471,14 +1482,14 @@ class Command:
         surge speed [m/s]
         """
     @u.setter
-    def u(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def u(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def w(self) -> float:
         """
         angular speed [rad/s]
         """
     @w.setter
-    def w(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def w(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
 
 class ResetReport:
     """
@@ -1498,42 +1509,42 @@ class ResetReport:
         """
         Readable representation listing every field.
         """
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, state: tuple) -> None: ...
     @property
     def e1(self) -> float:
         """
         initial distance error [m]
         """
     @e1.setter
-    def e1(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def e1(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def e2(self) -> float:
         """
         initial heading error [rad]
         """
     @e2.setter
-    def e2(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def e2(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def first_unsafe(self) -> int:
         """
         index of the first obstacle with h_o(t0) < 0, or -1
         """
     @first_unsafe.setter
-    def first_unsafe(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def first_unsafe(self, value: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
     def in_safe_sets(self) -> bool:
         """
         h_o(t0) >= 0 for every obstacle (Theorem 1's condition)
         """
     @in_safe_sets.setter
-    def in_safe_sets(self, arg0: bool) -> None: ...
+    def in_safe_sets(self, value: bool) -> None: ...
     @property
     def min_h(self) -> float:
         """
         min_o h_o(t0) [m^2] (inf: no obstacle)
         """
     @min_h.setter
-    def min_h(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def min_h(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
 
 class Diagnostics:
     """
@@ -1971,6 +1982,16 @@ class Controller:
         A copy (Diagnostics) of every signal of the last step.
         """
     @property
+    def e2_lifted(self) -> float:
+        """
+        Safe law: the lifted e2 the next step starts from [rad].
+        """
+    @property
+    def e2_rewinds(self) -> int:
+        """
+        Safe law: times step() took e2 on its other branch since reset (docs/safe_law.md, 3.10).
+        """
+    @property
     def eta(self) -> numpy.typing.NDArray[numpy.float64]:
         """
         Auxiliary states eta (1r, 1l, 2r, 2l), eq. (7), for the next step's time.
@@ -2009,21 +2030,21 @@ class WheelCommand:
         """
         Readable representation listing every field.
         """
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, state: tuple) -> None: ...
     @property
     def saturated(self) -> bool:
         """
         a wheel hit max_wheel_speed
         """
     @saturated.setter
-    def saturated(self, arg0: bool) -> None: ...
+    def saturated(self, value: bool) -> None: ...
     @property
     def scale(self) -> float:
         """
         common factor applied (1: none)
         """
     @scale.setter
-    def scale(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def scale(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def speeds(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
         """
@@ -2031,7 +2052,7 @@ class WheelCommand:
         """
     @speeds.setter
     def speeds(
-        self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"]
+        self, value: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"]
     ) -> None: ...
     @property
     def u(self) -> float:
@@ -2039,14 +2060,14 @@ class WheelCommand:
         surge speed actually commanded [m/s]
         """
     @u.setter
-    def u(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def u(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def w(self) -> float:
         """
         angular speed actually commanded [rad/s]
         """
     @w.setter
-    def w(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def w(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
 
 class MecanumWheels:
     """
@@ -2076,7 +2097,7 @@ class MecanumWheels:
         """
         Readable representation listing every field.
         """
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, state: tuple) -> None: ...
     def command(
         self,
         u: typing.SupportsFloat | typing.SupportsIndex,
@@ -2108,28 +2129,28 @@ class MecanumWheels:
         half the wheelbase [m], > 0
         """
     @lx.setter
-    def lx(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def lx(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def ly(self) -> float:
         """
         half the track width [m], > 0
         """
     @ly.setter
-    def ly(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def ly(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def max_wheel_speed(self) -> float:
         """
         [rad/s], > 0
         """
     @max_wheel_speed.setter
-    def max_wheel_speed(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def max_wheel_speed(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def radius(self) -> float:
         """
         wheel radius [m], > 0
         """
     @radius.setter
-    def radius(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def radius(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
 
 class DifferentialWheels:
     """
@@ -2158,7 +2179,7 @@ class DifferentialWheels:
         """
         Readable representation listing every field.
         """
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, state: tuple) -> None: ...
     def command(
         self,
         u: typing.SupportsFloat | typing.SupportsIndex,
@@ -2190,21 +2211,21 @@ class DifferentialWheels:
         [rad/s], > 0
         """
     @max_wheel_speed.setter
-    def max_wheel_speed(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def max_wheel_speed(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def radius(self) -> float:
         """
         wheel radius [m], > 0
         """
     @radius.setter
-    def radius(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def radius(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def track_width(self) -> float:
         """
         distance between the wheels [m], > 0
         """
     @track_width.setter
-    def track_width(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def track_width(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
 
 class SensorParams:
     """
@@ -2235,7 +2256,7 @@ class SensorParams:
         """
         Readable representation listing every field.
         """
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, state: tuple) -> None: ...
     def validate(self) -> None:
         """
         ValueError naming the field, its value and the allowed range.
@@ -2246,35 +2267,35 @@ class SensorParams:
         delay [control steps], >= 0
         """
     @delay_steps.setter
-    def delay_steps(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def delay_steps(self, value: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
     def drop_probability(self) -> float:
         """
         probability that a delivered frame is lost, [0, 1)
         """
     @drop_probability.setter
-    def drop_probability(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def drop_probability(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def heading_std(self) -> float:
         """
         std of measured phi [rad], >= 0
         """
     @heading_std.setter
-    def heading_std(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def heading_std(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def position_std(self) -> float:
         """
         std of measured x and y [m], >= 0
         """
     @position_std.setter
-    def position_std(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def position_std(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def seed(self) -> int:
         """
         RNG seed (uint64)
         """
     @seed.setter
-    def seed(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def seed(self, value: typing.SupportsInt | typing.SupportsIndex) -> None: ...
 
 class SensorModel:
     """
@@ -2310,7 +2331,7 @@ class SimulationResult:
         Number of recorded rows.
         """
     def __repr__(self) -> str: ...
-    def __setstate__(self, arg0: dict) -> None: ...
+    def __setstate__(self, state: dict) -> None: ...
     def as_dict(self) -> dict[str, numpy.ndarray]:
         """
         Every recorded signal as a dict name -> ndarray (read-only views).
@@ -2582,49 +2603,49 @@ class JointCbfRow:
         """
         Readable representation listing every field.
         """
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, state: tuple) -> None: ...
     @property
     def a_u(self) -> float:
         """
         coefficient of u: 2 c (d - beta s^2 / d), c, s = cos, sin(phi - phi_o) [m]
         """
     @a_u.setter
-    def a_u(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def a_u(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def a_w(self) -> float:
         """
         coefficient of w: -beta sin 2(phi - phi_o) [m^2]
         """
     @a_w.setter
-    def a_w(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def a_w(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def b(self) -> float:
         """
         2 (p_o - p).p_o' - beta sin 2(phi - phi_o) nu_o + alpha h [m^2/s]
         """
     @b.setter
-    def b(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def b(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def distance(self) -> float:
         """
         d_o = |p - p_o| [m]
         """
     @distance.setter
-    def distance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def distance(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def h(self) -> float:
         """
         h_o, eq. (9) [m^2]
         """
     @h.setter
-    def h(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def h(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def nu_o(self) -> float:
         """
         the obstacle's part of phi_o': ((p_o - p) x p_o') / d^2 [rad/s]
         """
     @nu_o.setter
-    def nu_o(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def nu_o(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
 
 class JointFilterConfig:
     """
@@ -2657,49 +2678,49 @@ class JointFilterConfig:
         """
         Readable representation listing every field.
         """
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, state: tuple) -> None: ...
     @property
     def capacity(self) -> int:
         """
         maximum rows per solve
         """
     @capacity.setter
-    def capacity(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def capacity(self, value: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
     def q_u(self) -> float:
         """
         weight of (u - u*)^2 [s^2/m^2], [1e-9, 1e9]
         """
     @q_u.setter
-    def q_u(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def q_u(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def q_w(self) -> float:
         """
         weight of (w - w*)^2 [s^2/rad^2], [1e-9, 1e9]
         """
     @q_w.setter
-    def q_w(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def q_w(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def tol(self) -> float:
         """
         relative feasibility tolerance, [1e-15, 1e-3]
         """
     @tol.setter
-    def tol(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def tol(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def u_max(self) -> float:
         """
         |u| <= u_max [m/s], [0, inf]
         """
     @u_max.setter
-    def u_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def u_max(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def w_max(self) -> float:
         """
         |w| <= w_max [rad/s], [0, inf]
         """
     @w_max.setter
-    def w_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def w_max(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
 
 class JointRowState:
     """
@@ -3127,4 +3148,6 @@ def wrap_angle(
     Element-wise wrap of an array-like of angles [rad] to (-pi, pi].
     """
 
+BASE_PRESET: str = "paper"
+DEFAULT_PRESET: str = "safe"
 __version__: str = "0.1.0"

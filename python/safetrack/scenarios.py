@@ -49,11 +49,13 @@ Wheels = Union[MecanumWheels, DifferentialWheels]
 #: The controller variants of the paper's comparison, by name (bound from C++, enums.hpp).
 METHOD_NAMES: tuple[str, ...] = tuple(Method.__members__)
 
-#: The preset that is the file's [controller] table itself.
-BASE_PRESET = "paper"
+#: The preset that is the file's [controller] table itself (io::kBasePreset).
+BASE_PRESET: str = _core.BASE_PRESET
 
-#: The preset every tool uses when none is named (simulate, hil, campaign, the bridge).
-DEFAULT_PRESET = "robust"
+#: The preset every tool uses when none is named and the file defines it (simulate, hil,
+#: campaign, the bridge): io::kDefaultPreset of include/safetrack/io/scenario_file.hpp, the one
+#: place it is set, read from the extension.
+DEFAULT_PRESET: str = _core.DEFAULT_PRESET
 
 #: Keyword arguments of ``Scenario.simulate`` that are simulation options, not parameters.
 SIMULATION_OPTIONS: tuple[str, ...] = (

@@ -43,6 +43,7 @@ ControllerParams safe_params() {
   p.cos_e2_min = 0.5;
   p.beta_ratio = 0.25;
   p.surge_weight = 1e4;
+  p.standoff_rate_ratio = 2.0;
   p.u_max = 3.0;
   p.w_max = 2.0;
   return p;
@@ -417,4 +418,67 @@ TEST_CASE("safe law: two close static obstacles and a side-on moving one stay fe
   check_run(P, ref, obs, Pose{-12, 3, 2.5}, 0.02, 150.0, st, fails);
   CHECK(fails == 0);
   CHECK(st.filter_steps > 0);
+}
+
+TEST_CASE("safe law: a heading error wound past 1.25 pi is taken on its other branch, centred in its band") {
+  // Open loop: the robot is made to spin (phi falls by 0.05 rad per step) while the reference
+  // stays 10 m ahead, so the lifted e2 = phi_d - phi grows through pi.
+  ControllerParams P = safe_params();
+  Controller c(P);
+  const Line ref{Vec2(10, 0), Vec2(0.0, 0.0)};
+  c.reset(0.0, Pose{0, 0, 0}, ref.sample(0.0), {});
+  const double dt = 0.01;
+  double phi = 0.0;
+  int switches = 0;
+  for (int k = 1; k <= 400; ++k) {
+    phi -= 0.05;
+    const double before = c.e2_lifted();
+    c.step(k * dt, Pose{0, 0, phi}, ref.sample(k * dt), {}, dt);
+    const double lifted = c.diagnostics().err[1].e;
+    CAPTURE(k);
+    // The lifted error is the physical one (mod 2 pi), continuous from the last step's value.
+    CHECK(std::abs(wrap_angle(lifted - (0.0 - phi))) < 1e-9);
+    CHECK(std::abs(lifted - before) < 0.05 + 1e-9);
+    for (double e : c.eta()) CHECK(e >= 0.0);
+    if (c.e2_rewinds() > static_cast<std::uint64_t>(switches)) {
+      ++switches;
+      // The switch: |lifted| > 1.25 pi, the next step starts on the branch 2 pi closer to 0,
+      // at the centre of its flexible band.
+      CHECK(std::abs(lifted) > 1.25 * kPi);
+      CHECK(std::abs(c.e2_lifted() - (lifted - std::copysign(2.0 * kPi, lifted))) < 1e-12);
+      CHECK(std::abs(c.e2_lifted()) < 0.75 * kPi + 1e-12);
+      const Diagnostics next = (c.evaluate((k + 1) * dt, Pose{0, 0, phi}, ref.sample((k + 1) * dt), {}),
+                                c.diagnostics());
+      CHECK(std::abs(next.err[1].e - c.e2_lifted()) < 1e-12);
+      CHECK(std::abs(next.err[1].transform.q) < 0.05);  // the centre (the band shrinks within a step)
+      CHECK_FALSE(next.err[1].transform.saturated);
+    }
+    CHECK(std::abs(c.e2_lifted()) <= 1.25 * kPi);
+  }
+  CHECK(switches >= 2);  // 20 rad of spin: about three half turns past the threshold
+}
+
+TEST_CASE("safe law: after avoiding a moving obstacle the robot turns back the short way and tracks") {
+  // Campaign layout moving/3/00008 (seed 3): the avoidance turns the robot about 270 degrees
+  // from phi_d; unwinding e2 the long way faced the obstacle, the filter held w near 0 and the
+  // robot drifted with the obstacle while e1 grew to 81 m. With the branch switch it tracks.
+  const ControllerParams P = safe_params();
+  const Sinusoid ref{0.5496002426640602, -8.89184948559886, 0.04824092429155685, 0.0, 0.0};
+  const std::vector<Obstacle> obs = {make_obstacle(Vec2(8.10972142133859, -9.174592310258245),
+                                                   Vec2(0.03903785980752492, 0.07769129361597557),
+                                                   1.9905743524412571, 2.3036552562405843)};
+  const Pose start{-4.6126529181514035, 11.948238380646579, -0.2033622362243731};
+  LoopStats st;
+  int fails = 0;
+  check_run(P, ref, obs, start, 0.001, 120.0, st, fails);
+  CHECK(fails == 0);
+  SimulationOptions opt;
+  opt.dt = 0.001;
+  opt.t_final = 120.0;
+  const SimulationResult r = simulate(P, ref, obs, start, opt);
+  REQUIRE(r.rows() > 0);
+  double worst_late = 0.0;
+  for (std::size_t k = 0; k < r.rows(); ++k)
+    if (r.t[k] >= 60.0) worst_late = std::max(worst_late, r.e1[k]);
+  CHECK(worst_late < 1.0);  // tracking again (81 m at t = 169 s without the switch)
 }

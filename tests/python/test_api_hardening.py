@@ -208,6 +208,19 @@ def test_bad_obstacle_sequence_names_the_argument(fn: str, call: Callable[..., A
             call(c, bad)
 
 
+def test_bad_reference_names_the_argument() -> None:
+    def run(ref: Any) -> Any:
+        return st.simulate(st.ControllerParams(), ref, [], _POSE, t_final=0.01, dt=1e-3)
+
+    for bad, got in (("sinusoid", "str"), (None, "NoneType"), ([1.0, 2.0], "list"),
+                     (st.Obstacle([5.0, 0.0]), "Obstacle")):
+        with pytest.raises(TypeError, match=re.escape("simulate(): reference must be a "
+                                                      "trajectory (Sinusoid") + f".*got {got}$"):
+            run(bad)
+    for good in (st.Sinusoid(), st.Line(), st.Trajectory(st.Circle())):
+        assert len(run(good)) == 10
+
+
 def _solve(*rows: Any) -> Any:
     return st.JointFilter(capacity=2).solve(0.0, 0.0, *rows)
 

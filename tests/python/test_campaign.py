@@ -101,7 +101,9 @@ def family_files(tmp_path_factory: pytest.TempPathFactory) -> list[str]:
 
 
 def _cfg(files: list[str], out: Path, **kw: object) -> CampaignConfig:
-    base = {"runs": 5, "seed": 7, "out": out, "progress": False, "figures": False}
+    # robust: its refusals exercise the "refused" rows (safe accepts every start)
+    base = {"runs": 5, "seed": 7, "out": out, "progress": False, "figures": False,
+            "preset": "robust"}
     base.update(kw)
     return CampaignConfig(families=files, **base)  # type: ignore[arg-type]
 
@@ -359,9 +361,10 @@ def test_cli_campaign_and_rerun_bit_for_bit(family_files: list[str], tmp_path: P
     assert "identical to its row in runs.parquet" in capsys.readouterr().out
     row = json.loads((out / "rerun" / rid.replace("/", "_") / "row.json").read_text())
     assert row["id"] == rid
-    # the SUMMARY's rerun commands name the family file, seed and preset
+    # the SUMMARY's rerun commands name the family file, seed and preset (the default: safe)
     md = (out / "SUMMARY.md").read_text()
-    assert f"{family_files[0]} --seed 3 --preset robust --out {out} --rerun" in md
+    assert st.scenarios.DEFAULT_PRESET == "safe" == _core.DEFAULT_PRESET
+    assert f"{family_files[0]} --seed 3 --preset safe --out {out} --rerun" in md
 
 
 @pytest.mark.parametrize("argv, msg", [

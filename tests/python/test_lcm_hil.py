@@ -37,7 +37,7 @@ from safetrack.lab.hil import HilOptions, free_udpm_port, run_hil, udpm_url
 from safetrack.plotting.log import FIGURES
 from safetrack.scenarios import get_scenario, load_scenario
 
-PRESET = "robust"  # what hil runs for the experiment scenario (see hil.default_preset)
+PRESET = st.scenarios.DEFAULT_PRESET  # what hil runs for experiment (hil.default_preset)
 RATE = 120.0
 LOCKSTEP_DURATION = 20.0
 SUMMARY_KEYS = ("completed", "min_clearance", "worst_margin_e1", "worst_margin_e2", "latency_us",

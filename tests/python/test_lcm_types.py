@@ -111,7 +111,7 @@ def test_bridge_takes_a_shipped_scenario_name_and_the_default_preset() -> None:
     out = subprocess.run([bridge, "--config", "experiment", "--print-config"],
                          capture_output=True, text=True, check=True, timeout=60).stdout
     first = out.splitlines()[0]
-    assert "experiment.toml" in first and 'preset "robust"' in first, first
+    assert "experiment.toml" in first and 'preset "safe"' in first, first
     bad = subprocess.run([bridge, "--config", "experimnt", "--print-config"],
                          capture_output=True, text=True, check=False, timeout=60)
     assert bad.returncode == 2 and "experimnt" in bad.stderr

@@ -49,8 +49,10 @@ namespace safetrack::io {
 
 //! The preset that is the file's [controller] table itself.
 inline constexpr const char* kBasePreset = "paper";
-//! The preset every tool uses when none is named, if the file defines it.
-inline constexpr const char* kDefaultPreset = "robust";
+//! The preset every tool uses when none is named, if the file defines it (safetrack simulate,
+//! hil, campaign and safetrack-bridge; Python reads it as safetrack._core.DEFAULT_PRESET). The
+//! one place the default is set.
+inline constexpr const char* kDefaultPreset = "safe";
 //! Deepest nesting of tables / arrays a file may have (the schema needs 4).
 inline constexpr int kMaxDepth = 16;
 

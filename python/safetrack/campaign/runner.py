@@ -21,8 +21,8 @@ from ..scenarios import DEFAULT_PRESET, load_scenario
 from .families import Family, RunSpec, sample_run
 from .metrics import refused_metrics, run_metrics
 
-#: DEFAULT_PRESET (from safetrack.scenarios, the one place it is set) is the preset a
-#: campaign uses unless told otherwise.
+#: DEFAULT_PRESET (safetrack.scenarios, read from the C++ io::kDefaultPreset, the one place it
+#: is set) is the preset a campaign uses unless told otherwise.
 __all__ = ["DEFAULT_PRESET", "CampaignError", "RunTask", "execute", "run_tasks"]
 ENGINES: tuple[str, ...] = ("local", "dask")
 #: The scenario file whose presets and wheels each scale uses.

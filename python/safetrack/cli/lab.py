@@ -20,7 +20,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Callable
 
-from ..scenarios import METHOD_NAMES
+from ..scenarios import DEFAULT_PRESET, METHOD_NAMES
 
 
 def _number(name: str, low: float = 0.0, low_open: bool = False, high: float = math.inf,
@@ -103,8 +103,8 @@ def register(subparsers: Any) -> None:
     hil.add_argument("--lcm-url", default=None,
                      help="LCM URL (default: udpm://239.255.76.67:<free port>?ttl=0)")
     hil.add_argument("--preset", default=None,
-                     help="bridge controller preset (default: [lcm].preset, else robust when "
-                          "the scenario has it, else paper)")
+                     help=f"bridge controller preset (default: [lcm].preset, else "
+                          f"{DEFAULT_PRESET} when the scenario has it, else paper)")
     hil.add_argument("--method", default=None, choices=METHOD_NAMES,
                      help="bridge controller method")
     hil.add_argument("--mode", default=None, choices=("on_pose", "fixed_rate"),

@@ -238,13 +238,12 @@ class HilOptions:
 
 def default_preset(scenario: Scenario) -> str | None:
     """The bridge preset of a hil run without --preset: ``[lcm].preset`` when the file sets
-    it (None: the bridge reads it itself), else ``robust`` when the file has that preset (the
-    shipped scenarios' preset for sampled, real-time control: experiment.toml documents that
-    its paper preset lets e2 leave its bound at t = 11.7 s), else None (the bridge's "paper")."""
+    it (None: the bridge reads it itself), else :meth:`Scenario.default_preset` (the
+    ``DEFAULT_PRESET`` of every tool when the file defines it, else ``"paper"``)."""
     settings = scenario.extra.get("lcm", {}) if scenario.extra else {}
     if isinstance(settings, dict) and settings.get("preset"):
         return None
-    return "robust" if "robust" in scenario.presets else None
+    return scenario.default_preset()
 
 
 def arena_argv(cfg: Path, url: str, o: HilOptions, stats: Path, duration: float) -> list[str]:

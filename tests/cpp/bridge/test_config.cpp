@@ -35,8 +35,8 @@ TEST_CASE("config: the shipped scenario files load") {
     CAPTURE(name);
     const sb::BridgeConfig c = sb::load_config(kData + name + ".toml");
     CHECK(c.scenario_name == name);
-    CHECK(c.preset == "robust");  // the default preset, as in safetrack simulate / hil
-    CHECK(c.presets.size() >= 2);  // paper + robust
+    CHECK(c.preset == "safe");  // io::kDefaultPreset, as in safetrack simulate / hil / campaign
+    CHECK(c.presets.size() >= 3);  // paper + robust + safe
     CHECK(c.rate_hz == doctest::Approx(1.0 / c.dt));
     CHECK(!c.obstacles.empty());
     // Every preset of the shipped files is valid for the bridge too.
@@ -51,7 +51,10 @@ TEST_CASE("config: the shipped scenario files load") {
   CHECK(e.mecanum.radius == 0.04);
   CHECK(e.robot_body == "robot");
   CHECK(e.params.u_max == 0.4);
-  CHECK(e.params.tau_scale[0] == 0.25);  // the robust preset
+  CHECK(e.params.method == safetrack::Method::safe);  // the default preset
+  sb::Overrides robust;
+  robust.preset = "robust";
+  CHECK(sb::load_config(kData + "experiment.toml", robust).params.tau_scale[0] == 0.25);
   CHECK(e.reference_type == "line");
   sb::Overrides base;
   base.preset = "paper";  // the file's [controller] itself
@@ -281,7 +284,9 @@ bool same(const M& a, const M& b) {
 }  // namespace
 
 TEST_CASE("config: every [controller] field of the table round-trips and is checked by name") {
-  const sb::BridgeConfig base = sb::parse_config(read(kData + "paper.toml"), "paper.toml");
+  sb::Overrides paper;
+  paper.preset = "paper";  // the [controller] table itself (the default preset is safe)
+  const sb::BridgeConfig base = sb::parse_config(read(kData + "paper.toml"), "paper.toml", paper);
   std::size_t n = 0;
   safetrack::for_each_field(safetrack::kControllerParamFields, [&](const auto& f) {
     CAPTURE(f.name);

@@ -14,6 +14,8 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -65,7 +67,9 @@ struct ErrorSignals {
 };
 
 //! Everything computed by the last step. The per-obstacle vectors have n_obstacles elements
-//! (resized within the capacity reserved at construction: no allocation).
+//! (resized within the capacity reserved at construction: no allocation). A step that gets as
+//! far as the obstacles writes every element of them (so they are resized, and zero-filled,
+//! only when the number of obstacles changes); a step refused before that has none.
 struct Diagnostics {
   double t = 0.0;
   Pose pose;             //!< the pose the step was computed from
@@ -91,8 +95,10 @@ struct Diagnostics {
     infeasible.reserve(capacity);
   }
 
-  //! Set the number of obstacles of this step; n <= capacity, so this never allocates.
+  //! Set the number of obstacles of this step; n <= capacity, so this never allocates. No work
+  //! when n is the current size (the elements keep their values: the step overwrites them).
   void resize(std::size_t n) noexcept {
+    if (n == n_obstacles && h.size() == n) return;
     for (auto* v : {&h, &a, &b, &distance, &tau_o, &violation}) v->resize(n);
     active.resize(n);
     infeasible.resize(n);
@@ -124,7 +130,8 @@ class Controller {
         ob_(params.max_obstacles),
         order_(params.max_obstacles),
         jstate_(params.max_obstacles),
-        ostate_(params.max_obstacles) {
+        ostate_(params.max_obstacles),
+        robust_memo_(params.max_obstacles) {
     perf_[0] = params_.perf_1;
     perf_[1] = params_.perf_2;
   }
@@ -221,8 +228,7 @@ class Controller {
     if (!(dt > 0.0) || !std::isfinite(dt)) {
       diag_.t = t;
       diag_.pose = pose;
-      diag_.resize(0);
-      return fail(status::invalid_input);
+      return refuse(status::invalid_input);
     }
     dt_hold_ = dt;
     const Command c = evaluate(t, pose, ref, obstacles);
@@ -239,33 +245,33 @@ class Controller {
     Diagnostics& d = diag_;
     d.t = t;
     d.pose = pose;
-    d.resize(0);
     d.status = status::ok;
-    if (!reset_) return fail(status::not_reset);
-    if (obstacles.size > params_.max_obstacles) return fail(status::too_many_obstacles);
-    if (!inputs_valid(t, pose, ref, obstacles)) return fail(status::invalid_input);
+    if (!reset_) return refuse(status::not_reset);
+    if (obstacles.size > params_.max_obstacles) return refuse(status::too_many_obstacles);
+    if (!inputs_valid(t, pose, ref, obstacles)) return refuse(status::invalid_input);
     std::uint32_t st = status::ok;
-    d.resize(obstacles.size);
+    d.resize(obstacles.size);  // every per-obstacle element is written below
 
     const TrackingErrors te = guarded_errors(pose, ref, st);  // (2)
+    const ErrorAngles ang(te.phi_d, te.e2);                   // cos, sin of phi_d and e2, once
     obstacle_input(pose, obstacles);                          // tau of (7)
     funnels(te, t - t0_, st);                                 // (3), (4), (6), eta' of (7)
-    surge_law(te, ref, st);                                   // u* of (8), |u| <= u_max
-    heading_law(te, ref, st);                                 // w* of (8)
+    surge_law(te, ang, ref, st);                              // u* of (8), |u| <= u_max
+    heading_law(te, ang, ref, st);                            // w* of (8)
     if (params_.method == Method::safe) {
       joint_rows(pose, obstacles);                            // asymmetric CBF rows in (u, w)
       if (!std::isfinite(d.w_star) || !std::isfinite(d.u))
-        return fail(st | status::numerical_failure);
+        return fail_before_filter(st | status::numerical_failure);
       joint_filter(obstacles.size, st);                       // (u, w) filtered together
-      absorber(te, ref, st);                                  // sigma of the auxiliary system
+      absorber(te, ang, ref, st);                             // sigma of the auxiliary system
     } else {
       cbf_rows(pose, obstacles);                              // (9)-(10)
       if (!std::isfinite(d.w_star) || !std::isfinite(d.u))
-        return fail(st | status::numerical_failure);
+        return fail_before_filter(st | status::numerical_failure);
       filter(obstacles.size, st);                             // (11)
     }
     // Error rates with the applied command (for diagnostics and tests).
-    d.err[0].e_dot = e1_dot(te.phi_d, te.e2, ref.velocity, d.u);
+    d.err[0].e_dot = e1_dot(ang, ref.velocity, d.u);
     d.err[1].e_dot = d.phi_d_dot - d.w;
 
     if (!std::isfinite(d.u) || !std::isfinite(d.w)) return fail(st | status::numerical_failure);
@@ -297,6 +303,19 @@ class Controller {
     diag_.status = st;
     diag_.u = diag_.w = diag_.u_star = diag_.w_star = diag_.w_opt = 0.0;
     return Command{0.0, 0.0, st};
+  }
+  //! A step refused before the obstacles: no per-obstacle diagnostics.
+  Command refuse(std::uint32_t st) noexcept {
+    diag_.resize(0);
+    return fail(st);
+  }
+  //! A failure after the CBF rows, before the filter: the filter's per-obstacle outputs are 0.
+  Command fail_before_filter(std::uint32_t st) noexcept {
+    Diagnostics& d = diag_;
+    std::fill(d.violation.begin(), d.violation.end(), 0.0);
+    std::fill(d.active.begin(), d.active.end(), std::uint8_t{0});
+    std::fill(d.infeasible.begin(), d.infeasible.end(), std::uint8_t{0});
+    return fail(st);
   }
 
   //! Finite time at or after t0, finite pose and reference, every obstacle valid.
@@ -399,13 +418,14 @@ class Controller {
   }
 
   //! The surge law of eq. (8): A, u* (exact or previous-u form), then |u| <= u_max.
-  void surge_law(const TrackingErrors& te, const ReferenceSample& ref, std::uint32_t& st) noexcept {
+  void surge_law(const TrackingErrors& te, const ErrorAngles& ang, const ReferenceSample& ref,
+                 std::uint32_t& st) noexcept {
     Diagnostics& d = diag_;
     const ControllerParams& P = params_;
     const ErrorSignals& s1 = d.err[0];
     d.a_surge = guidance_feedback(P.l_1, P.kappa_1, s1.transform, s1.inflexible, s1.eta_r,
                                   s1.eta_l, s1.tau_r, s1.tau_l) +
-                reference_radial_speed(te.phi_d, ref.velocity);
+                reference_radial_speed(ang.cos_phi_d, ang.sin_phi_d, ref.velocity);
     // Safe law: track zeta_ref instead of 0, L1 zeta -> L1 (zeta - zeta_ref) in A (not in the
     // recovery form; zeta_ref = 0 for the other methods).
     if (!s1.transform.saturated)
@@ -413,7 +433,7 @@ class Controller {
     // The safe law always uses the regularised exact form (c_s = cos_e2_min) and its mismatch is
     // absorbed (sigma_1): e2_singular is not a lost guarantee there and is not reported.
     const SurgeLaw law = P.method == Method::safe ? SurgeLaw::exact : P.surge_law;
-    const SurgeSpeed u = surge_speed(law, d.a_surge, te.e2, P.cos_e2_min, u_prev_);
+    const SurgeSpeed u = surge_speed(law, d.a_surge, te.e2, ang.cos_e2, P.cos_e2_min, u_prev_);
     if (u.singular && P.method != Method::safe) st |= status::e2_singular;
     d.u_star = u.u_star;
     d.u = d.u_star;
@@ -425,11 +445,12 @@ class Controller {
 
   //! The heading law of eq. (8), with phi_d' evaluated at the applied u (0 while e1 < e1_min,
   //! phi_d being held).
-  void heading_law(const TrackingErrors& te, const ReferenceSample& ref, std::uint32_t st) noexcept {
+  void heading_law(const TrackingErrors& te, const ErrorAngles& ang, const ReferenceSample& ref,
+                   std::uint32_t st) noexcept {
     Diagnostics& d = diag_;
     const ControllerParams& P = params_;
     const ErrorSignals& s2 = d.err[1];
-    d.phi_d_dot = (st & status::e1_floor) ? 0.0 : phi_d_dot(te.e1, te.phi_d, te.e2, ref.velocity, d.u);
+    d.phi_d_dot = (st & status::e1_floor) ? 0.0 : phi_d_dot(te.e1, ang, ref.velocity, d.u);
     d.w_star = guidance_feedback(P.l_2, P.kappa_2, s2.transform, s2.inflexible, s2.eta_r,
                                  s2.eta_l, s2.tau_r, s2.tau_l) +
                d.phi_d_dot;
@@ -555,7 +576,7 @@ class Controller {
       const double r = o.safe_radius();
       const double beta = std::max(o.beta, P.beta_ratio * r * r);
       const double eps_p = kNoiseSigmas * P.position_noise + hold * (u_lim + o.velocity.norm());
-      const RobustCbf m = robust_cbf(beta, r, eps_p, eps_phi);
+      const RobustCbf& m = robust_memo_[k].get(beta, r, eps_p, eps_phi);
       const JointCbfRow row =
           detail::cbf_asym_row_impl(pose.x, pose.y, cphi, sphi, o, P.alpha, m.beta, m.r, m.h_off);
       d.h[k] = row.h;
@@ -573,8 +594,9 @@ class Controller {
     Diagnostics& d = diag_;
     const ControllerParams& P = params_;
     JointFilterResult res = joint_.solve(d.u_star, d.w_star, ju_.data(), jw_.data(), jb_.data(),
-                                         n, jstate_.data());
-    if (!res.feasible && !res.overflow) {
+                                         n, jstate_.data(), d.violation.data());
+    const bool reordered = !res.feasible && !res.overflow;
+    if (reordered) {
       for (std::size_t k = 0; k < n; ++k) order_[k] = k;
       for (std::size_t k = 1; k < n; ++k) {  // insertion sort by h (no allocation)
         const std::size_t x = order_[k];
@@ -609,8 +631,8 @@ class Controller {
     f.violated = res.violated;
     f.max_violation = res.max_violation;
     for (std::size_t k = 0; k < n; ++k) {
-      const double v = ju_[k] * d.u + jw_[k] * d.w - jb_[k];
-      d.violation[k] = std::max(0.0, v);
+      // (a_u u + a_w w - b)_+ at the applied (u, w): from the solve, unless it was solved again.
+      if (reordered) d.violation[k] = std::max(0.0, ju_[k] * d.u + jw_[k] * d.w - jb_[k]);
       d.infeasible[k] = jstate_[k] == JointRowState::dropped;
       d.active[k] = jstate_[k] == JointRowState::active;
       d.b[k] = jb_[k] - ju_[k] * d.u;
@@ -619,14 +641,15 @@ class Controller {
 
   //! Safe law: phi_d' and w* at the applied u, the deviations Delta_i from the ideal inputs and
   //! the absorber inputs sigma (docs/safe_law.md#design-absorber); eta' includes them.
-  void absorber(const TrackingErrors& te, const ReferenceSample& ref, std::uint32_t st) noexcept {
+  void absorber(const TrackingErrors& te, const ErrorAngles& ang, const ReferenceSample& ref,
+                std::uint32_t st) noexcept {
     Diagnostics& d = diag_;
     const ControllerParams& P = params_;
     const double pd_target = d.phi_d_dot;
     d.phi_d_dot =
-        (st & status::e1_floor) ? 0.0 : phi_d_dot(te.e1, te.phi_d, te.e2, ref.velocity, d.u);
+        (st & status::e1_floor) ? 0.0 : phi_d_dot(te.e1, ang, ref.velocity, d.u);
     d.w_star += d.phi_d_dot - pd_target;
-    const double delta[2] = {d.a_surge - d.u * std::cos(te.e2), d.w_star - d.w};
+    const double delta[2] = {d.a_surge - d.u * ang.cos_e2, d.w_star - d.w};
     const double kappa[2] = {P.kappa_1, P.kappa_2};
     for (int i = 0; i < 2; ++i) {
       ErrorSignals& s = d.err[i];
@@ -638,6 +661,23 @@ class Controller {
     }
   }
 
+  //! robust_cbf() of one obstacle slot, memoised on its four arguments (compared bit for bit, so
+  //! the result is the one a fresh call gives). They change only with the obstacle, the limits or
+  //! the hold interval, and the asin and divisions are the costliest part of a joint row.
+  struct RobustMemo {
+    double arg[4] = {kNaN, kNaN, kNaN, kNaN};  //!< beta, r, eps_p, eps_phi (NaN: empty)
+    RobustCbf value;
+    const RobustCbf& get(double beta, double r, double eps_p, double eps_phi) noexcept {
+      const double now[4] = {beta, r, eps_p, eps_phi};
+      if (std::memcmp(now, arg, sizeof now) != 0) {
+        std::memcpy(arg, now, sizeof now);
+        value = robust_cbf(beta, r, eps_p, eps_phi);
+      }
+      return value;
+    }
+  };
+  static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
   ControllerParams params_;
   AngularSpeedFilter filter_;
   JointFilter joint_;
@@ -645,6 +685,7 @@ class Controller {
   std::vector<double> ju_, jw_, jb_, ou_, ow_, ob_;  //!< joint rows, and re-ordered copies
   std::vector<std::size_t> order_;
   std::vector<JointRowState> jstate_, ostate_;
+  std::vector<RobustMemo> robust_memo_;  //!< per obstacle slot (safe law)
   PerformanceParams perf_[2];  //!< the performance functions in use (see performance())
   double e1_nominal_ = 0.0;    //!< safe law: e1_n [m]
   double e2_last_ = 0.0;       //!< safe law: lifted e2 of the last step [rad]

@@ -27,12 +27,13 @@ struct SurgeSpeed {
 
 //! The surge part of eq. (8). Exact law: u* = A / cos(e2), written A cos(e2) / max(cos^2(e2),
 //! cos_e2_min^2): exact (either sign of cos e2) while |cos e2| >= cos_e2_min, continuous and
-//! bounded inside that band. Previous-u law: u* = A + 2 u_prev sin^2(e2 / 2).
-inline SurgeSpeed surge_speed(SurgeLaw law, double a_surge, double e2, double cos_e2_min,
-                              double u_prev) {
+//! bounded inside that band. Previous-u law: u* = A + 2 u_prev sin^2(e2 / 2). `cos_e2` is
+//! cos(e2), computed once per step by the caller.
+inline SurgeSpeed surge_speed(SurgeLaw law, double a_surge, double e2, double cos_e2,
+                              double cos_e2_min, double u_prev) {
   SurgeSpeed s;
   if (law == SurgeLaw::exact) {
-    const double c = std::cos(e2);
+    const double c = cos_e2;
     const double c2 = c * c, m2 = cos_e2_min * cos_e2_min;
     s.singular = c2 < m2;
     s.u_star = a_surge * c / std::max(c2, m2);
@@ -41,6 +42,10 @@ inline SurgeSpeed surge_speed(SurgeLaw law, double a_surge, double e2, double co
     s.u_star = a_surge + 2.0 * u_prev * h * h;
   }
   return s;
+}
+inline SurgeSpeed surge_speed(SurgeLaw law, double a_surge, double e2, double cos_e2_min,
+                              double u_prev) {
+  return surge_speed(law, a_surge, e2, std::cos(e2), cos_e2_min, u_prev);
 }
 
 //! The part of eq. (8) that does not depend on the robot's own speed, for error i:

@@ -113,10 +113,12 @@ class JointFilter {
   }
 
   //! Solve the QP of the file comment for n rows (a_u, a_w, b: n values each). If `state` is not
-  //! null it receives n JointRowState values. Rows beyond capacity() are ignored (overflow).
+  //! null it receives n JointRowState values; if `violation` is not null, the n values
+  //! max(0, a_u u + a_w w - b) at the result [m^2/s] (evaluated for every row, dropped or not).
+  //! Rows beyond capacity() are ignored (overflow) and get no violation.
   JointFilterResult solve(double u_star, double w_star, const double* a_u, const double* a_w,
-                          const double* b, std::size_t n,
-                          JointRowState* state = nullptr) noexcept {
+                          const double* b, std::size_t n, JointRowState* state = nullptr,
+                          double* violation = nullptr) noexcept {
     JointFilterResult res;
     if (!std::isfinite(u_star) || !std::isfinite(w_star)) {
       res.invalid_input = true;
@@ -249,10 +251,9 @@ class JointFilter {
       const Row& r = rows_[k];
       JointRowState s = JointRowState::inactive;
       bool bad = false;
-      if (r.state != RowKind::invalid) {
-        const double raw = a_u[k] * u + a_w[k] * w - b[k];
-        if (raw > res.max_violation) res.max_violation = raw;
-      }
+      const double raw = a_u[k] * u + a_w[k] * w - b[k];
+      if (violation) violation[k] = std::max(0.0, raw);
+      if (r.state != RowKind::invalid && raw > res.max_violation) res.max_violation = raw;
       switch (r.state) {
         case RowKind::kept: {
           const double v = r.au * zu + r.aw * zw - r.b;

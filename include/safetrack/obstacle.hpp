@@ -21,9 +21,12 @@ struct Obstacle {
   double safe_radius() const { return radius + margin; }
   //! Centre at time t for a constant-velocity obstacle whose centre is `position` at t = 0.
   Vec2 position_at(double t) const { return position + velocity * t; }
+  //! Every field finite. x * 0 is 0 for finite x and NaN for inf or NaN, so the sum is 0 exactly
+  //! when all seven are finite: one branch on the real-time path (joint_filter.hpp does the same).
   bool finite() const {
-    return position.allFinite() && velocity.allFinite() && std::isfinite(radius) &&
-           std::isfinite(margin) && std::isfinite(beta);
+    return position.x() * 0.0 + position.y() * 0.0 + velocity.x() * 0.0 + velocity.y() * 0.0 +
+               radius * 0.0 + margin * 0.0 + beta * 0.0 ==
+           0.0;
   }
 };
 

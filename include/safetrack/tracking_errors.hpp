@@ -28,19 +28,39 @@ inline TrackingErrors tracking_errors(const Pose& pose, const Vec2& p_d) {
   return e;
 }
 
+//! cos and sin of phi_d and e2 at one instant: a controller step evaluates each once and passes
+//! them to the laws below (the overloads taking angles compute them on the spot).
+struct ErrorAngles {
+  double cos_phi_d = 1.0, sin_phi_d = 0.0;  //!< cos(phi_d), sin(phi_d)
+  double cos_e2 = 1.0, sin_e2 = 0.0;        //!< cos(e2), sin(e2)
+  ErrorAngles() = default;
+  ErrorAngles(double phi_d, double e2)
+      : cos_phi_d(std::cos(phi_d)), sin_phi_d(std::sin(phi_d)), cos_e2(std::cos(e2)),
+        sin_e2(std::sin(e2)) {}
+};
+
 //! Projection of the reference velocity on the bearing: xd' cos(phi_d) + yd' sin(phi_d) [m/s].
+inline double reference_radial_speed(double cos_phi_d, double sin_phi_d, const Vec2& v_d) {
+  return v_d.x() * cos_phi_d + v_d.y() * sin_phi_d;
+}
 inline double reference_radial_speed(double phi_d, const Vec2& v_d) {
-  return v_d.x() * std::cos(phi_d) + v_d.y() * std::sin(phi_d);
+  return reference_radial_speed(std::cos(phi_d), std::sin(phi_d), v_d);
 }
 
 //! e1' = xd' cos(phi_d) + yd' sin(phi_d) - u cos(e2) [m/s] (docs/derivations.md#tracking-errors: the text drops a square).
+inline double e1_dot(const ErrorAngles& a, const Vec2& v_d, double u) {
+  return reference_radial_speed(a.cos_phi_d, a.sin_phi_d, v_d) - u * a.cos_e2;
+}
 inline double e1_dot(double phi_d, double e2, const Vec2& v_d, double u) {
   return reference_radial_speed(phi_d, v_d) - u * std::cos(e2);
 }
 
 //! phi_d' = (yd' cos(phi_d) - xd' sin(phi_d) + u sin(e2)) / e1 [rad/s]; e1 must be > 0.
+inline double phi_d_dot(double e1, const ErrorAngles& a, const Vec2& v_d, double u) {
+  return (v_d.y() * a.cos_phi_d - v_d.x() * a.sin_phi_d + u * a.sin_e2) / e1;
+}
 inline double phi_d_dot(double e1, double phi_d, double e2, const Vec2& v_d, double u) {
-  return (v_d.y() * std::cos(phi_d) - v_d.x() * std::sin(phi_d) + u * std::sin(e2)) / e1;
+  return phi_d_dot(e1, ErrorAngles(phi_d, e2), v_d, u);
 }
 
 }  // namespace safetrack

@@ -48,6 +48,10 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 
 //! Wrap an angle to (-pi, pi] [rad].
 inline double wrap_angle(double a) {
+  // Fast path, the same value as below: for -kPi < a <= kPi, remainder(a, 2 kPi) is a itself
+  // (exact; |a| / (2 kPi) <= 1/2 rounds to 0, the tie at a = kPi to even 0) and a > -kPi needs
+  // no shift. NaN fails both tests and goes on to the general path.
+  if (a > -kPi && a <= kPi) return a;
   if (!std::isfinite(a)) return a;
   double r = std::remainder(a, 2.0 * kPi);  // in [-pi, pi]
   if (r <= -kPi) r += 2.0 * kPi;

@@ -7,6 +7,8 @@
 
 #include <array>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 #include <string>
 #include <vector>
@@ -99,6 +101,34 @@ TEST_CASE("tracking errors: definitions of eq. (2) and the wrap of e2") {
   CHECK(wrap_angle(-kPi) == kPi);
   CHECK(wrap_angle(3 * kPi) == doctest::Approx(kPi).epsilon(1e-15));
   CHECK(std::isnan(wrap_angle(kNaN)));
+}
+
+TEST_CASE("wrap_angle: the fast path gives the remainder formula's value bit for bit") {
+  // The general formula (the only one before the fast path for -kPi < a <= kPi).
+  auto slow = [](double a) {
+    if (!std::isfinite(a)) return a;
+    double r = std::remainder(a, 2.0 * kPi);
+    if (r <= -kPi) r += 2.0 * kPi;
+    return r;
+  };
+  auto bits = [](double x) {
+    std::uint64_t u;
+    std::memcpy(&u, &x, sizeof u);
+    return u;
+  };
+  std::vector<double> a = {0.0, -0.0, kPi, -kPi, std::nextafter(kPi, 0.0),
+                           std::nextafter(-kPi, 0.0), std::nextafter(kPi, 4.0),
+                           std::nextafter(-kPi, -4.0), 5e-324, -5e-324, 1e-300, 2 * kPi, -2 * kPi,
+                           std::numeric_limits<double>::infinity()};
+  auto g = st_test::rng(109);
+  for (std::size_t i = 0; i < st_test::scaled(10, 1000); ++i) {
+    a.push_back(uniform(g, -4.0, 4.0));
+    a.push_back(uniform(g, -1e-6, 1e-6));
+    a.push_back(std::ldexp(uniform(g, -1.0, 1.0), -static_cast<int>(i % 1000)));
+  }
+  int fails = 0;
+  for (const double x : a) ST_LOOP_CHECK(fails, bits(wrap_angle(x)) == bits(slow(x)), "a = " << x);
+  CHECK(fails == 0);
 }
 
 TEST_CASE("performance function: rho', e_ir', e_il' equal central differences (s = +-1)") {

@@ -759,3 +759,36 @@ TEST_CASE("joint filter: invalid configurations name parameter, value and range"
   c = {};
   CHECK(message(c).empty());
 }
+
+TEST_CASE("joint filter: the violation output is max(0, a_u u + a_w w - b) at the result, every row") {
+  auto g = st_test::rng(733);
+  const double inf = std::numeric_limits<double>::infinity();
+  JointFilterConfig cfg;
+  cfg.capacity = 12;
+  cfg.u_max = 3.0;
+  cfg.w_max = 2.0;
+  JointFilter f(cfg);
+  int fails = 0;
+  for (std::size_t i = 0; i < st_test::scaled(100, 200); ++i) {
+    std::vector<double> au(12), aw(12), b(12), vio(12, -1.0);
+    for (std::size_t k = 0; k < 12; ++k) {
+      au[k] = uniform(g, -2, 2);
+      aw[k] = uniform(g, -2, 2);
+      b[k] = uniform(g, -1, 3);
+    }
+    if (i % 5 == 0) au[i % 12] = inf;  // a dropped (invalid) row gets its value too
+    if (i % 7 == 0) { au[(i + 3) % 12] = 0.0; aw[(i + 3) % 12] = 0.0; }
+    std::vector<JointRowState> st(12);
+    const JointFilterResult r =
+        f.solve(uniform(g, -4, 4), uniform(g, -3, 3), au.data(), aw.data(), b.data(), 12, st.data(), vio.data());
+    double worst = 0.0;
+    for (std::size_t k = 0; k < 12; ++k) {
+      const double raw = au[k] * r.u + aw[k] * r.w - b[k];
+      const double want = std::max(0.0, raw);
+      ST_LOOP_CHECK(fails, vio[k] == want || (std::isnan(vio[k]) && std::isnan(want)), "row " << k);
+      if (std::isfinite(au[k]) && raw > worst) worst = raw;
+    }
+    ST_LOOP_CHECK(fails, r.max_violation == worst, "max_violation " << r.max_violation);
+  }
+  CHECK(fails == 0);
+}

@@ -10,6 +10,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 #include <string>
 #include <vector>
@@ -417,4 +419,59 @@ TEST_CASE("safe law: two close static obstacles and a side-on moving one stay fe
   check_run(P, ref, obs, Pose{-12, 3, 2.5}, 0.02, 150.0, st, fails);
   CHECK(fails == 0);
   CHECK(st.filter_steps > 0);
+}
+
+// The step keeps per-obstacle work between calls (the robust margins, memoised; the diagnostics
+// vectors, resized only when the count changes): every row must still be the one of a fresh
+// computation when the obstacles, their number or the hold interval change between steps.
+TEST_CASE("safe law: rows and diagnostics follow changing obstacles, counts and hold intervals") {
+  const ControllerParams P = safe_params();
+  auto g = st_test::rng(951);
+  Controller c(P);
+  const Line ref{Vec2(0, 0), Vec2(0.5, 0)};
+  Pose pose{-3, 1, 0.3};
+  c.reset(0.0, pose, ref.sample(0.0));
+  auto bits = [](double x) {
+    std::uint64_t u;
+    std::memcpy(&u, &x, sizeof u);
+    return u;
+  };
+  int fails = 0;
+  double t = 0.0;
+  for (int i = 0; i < 200; ++i) {
+    const std::size_t n = static_cast<std::size_t>(i % 7 == 6 ? 0 : 1 + i % 5);
+    std::vector<Obstacle> obs;
+    for (std::size_t k = 0; k < n; ++k)
+      obs.push_back(make_obstacle(Vec2(uniform(g, 5, 20), uniform(g, -6, 6)),
+                                  st_test::coin(g, 0.5) ? Vec2::Zero() : random_vec(g, -0.5, 0.5),
+                                  uniform(g, 0.5, 2.0), uniform(g, 0.0, 1.0)));
+    const double dt = i % 3 == 0 ? 0.01 : 0.001;
+    const Command cmd = c.step(t, pose, ref.sample(t), obs, dt);
+    const Diagnostics& d = c.diagnostics();
+    ST_LOOP_CHECK(fails, d.n_obstacles == n && d.h.size() == n && d.active.size() == n, "step " << i);
+    // Row k from scratch (noise-free sensing: eps_p = hold (u_max + |v_o|), eps_phi = hold w_max).
+    const double cphi = std::cos(pose.phi), sphi = std::sin(pose.phi);
+    for (std::size_t k = 0; k < n && k < d.h.size(); ++k) {
+      const Obstacle& o = obs[k];
+      const double r = o.safe_radius();
+      const double beta = std::max(o.beta, P.beta_ratio * r * r);
+      const RobustCbf m = robust_cbf(beta, r, dt * (P.u_max + o.velocity.norm()), dt * P.w_max);
+      const JointCbfRow row = detail::cbf_asym_row_impl(pose.x, pose.y, cphi, sphi, o, P.alpha,
+                                                        m.beta, m.r, m.h_off);
+      ST_LOOP_CHECK(fails, bits(d.h[k]) == bits(row.h) && bits(d.a[k]) == bits(row.a_w),
+                    "step " << i << ", obstacle " << k);
+      ST_LOOP_CHECK(fails, bits(d.b[k]) == bits(row.b - row.a_u * d.u), "step " << i << ", b " << k);
+      const double v = row.a_u * d.u + row.a_w * d.w - row.b;
+      ST_LOOP_CHECK(fails, bits(d.violation[k]) == bits(std::max(0.0, v)), "step " << i << ", v " << k);
+      ST_LOOP_CHECK(fails, bits(d.distance[k]) == bits((o.position - pose.position()).norm()),
+                    "step " << i << ", distance " << k);
+    }
+    pose = integrate_rk4(pose, cmd.u, cmd.w, dt);
+    t += dt;
+    if (i % 50 == 49) {  // a refused step leaves no per-obstacle diagnostics
+      c.step(t, pose, ref.sample(t), obs, -1.0);
+      ST_LOOP_CHECK(fails, c.diagnostics().n_obstacles == 0 && c.diagnostics().h.empty(), "refused " << i);
+    }
+  }
+  CHECK(fails == 0);
 }

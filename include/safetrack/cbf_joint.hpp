@@ -129,6 +129,41 @@ inline RobustCbf robust_cbf(double beta, double r, double eps_p, double eps_phi)
   return m;
 }
 
+//! A start outside the safe set (docs/safe_law.md#start-outside): the safe law scales the heading
+//! weight of obstacle o by lambda_o in [0, 1], h~ = d^^2 - lambda beta~ G - r~^2 with
+//! G = g(theta^) + kMaxGSlope eps_th (= g + h_off / beta~, the heading part per unit weight), and
+//! lets lambda grow back to 1 at
+//!   lambda' = min(alpha (1 - lambda), share alpha h~ / (beta~ G))  if h~ > 0,  0 otherwise,
+//! so that the explicit time dependence of h~ costs dh~/dt|_x = -lambda' beta~ G >= -share alpha h~
+//! (added to the row's b). Nothing to do when lambda = 1 (rate 0, dh_dt 0).
+struct HeadingRecovery {
+  double rate = 0.0;   //!< lambda' [1/s]
+  double dh_dt = 0.0;  //!< the partial time derivative of h~ through lambda, -lambda' beta~ G [m^2/s]
+};
+
+//! lambda' and dh~/dt for h~ (at the current lambda), beta_g = beta~ G [m^2] >= 0, alpha [1/s],
+//! share in [0, 1).
+inline HeadingRecovery heading_recovery(double lambda, double h, double beta_g, double alpha,
+                                        double share) noexcept {
+  HeadingRecovery r;
+  if (!(lambda < 1.0) || !(alpha > 0.0)) return r;
+  double rate = alpha * (1.0 - lambda);
+  if (beta_g > 0.0) rate = h > 0.0 ? std::min(rate, share * alpha * h / beta_g) : 0.0;
+  r.rate = std::isfinite(rate) ? std::max(rate, 0.0) : 0.0;
+  r.dh_dt = -r.rate * beta_g;
+  return r;
+}
+
+//! The heading-weight scale at the start: 1 when h~ (full weight) >= 0, else the lambda that puts
+//! h~ halfway between the disc of radius r~ and 0, lambda = (d^^2 - r~^2) / (2 beta~ G), in [0, 1]
+//! (0 when d^ <= r~: no heading weight helps).
+inline double heading_weight_at_start(double h_full, double room, double beta_g) noexcept {
+  if (h_full >= 0.0) return 1.0;
+  if (!(room > 0.0) || !(beta_g > 0.0)) return 0.0;
+  const double lam = 0.5 * room / beta_g;
+  return std::isfinite(lam) ? std::clamp(lam, 0.0, 1.0) : 0.0;
+}
+
 //! The joint row of obstacle o (its centre and velocity at the current time) for the robot at
 //! `pose`; class-K function alpha(h) = alpha_gain h [1/s].
 inline JointCbfRow cbf_joint_row(const Pose& pose, const Obstacle& o, double alpha_gain) noexcept {

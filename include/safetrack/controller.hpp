@@ -124,7 +124,9 @@ class Controller {
         ob_(params.max_obstacles),
         order_(params.max_obstacles),
         jstate_(params.max_obstacles),
-        ostate_(params.max_obstacles) {
+        ostate_(params.max_obstacles),
+        hw_lambda_(params.max_obstacles, 1.0),
+        hw_rate_(params.max_obstacles, 0.0) {
     perf_[0] = params_.perf_1;
     perf_[1] = params_.perf_2;
   }
@@ -138,6 +140,11 @@ class Controller {
   double t0() const { return t0_; }
   //! eta in the order (1r, 1l, 2r, 2l).
   std::array<double, 4> eta() const { return eta_; }
+  //! Safe law: the heading-weight scale lambda_o of obstacle k (1 unless the start was outside
+  //! its safe set; docs/safe_law.md#start-outside).
+  double heading_weight_scale(std::size_t k) const {
+    return k < hw_lambda_.size() ? hw_lambda_[k] : 1.0;
+  }
   //! Overwrite eta (for continuous-time integration of eq. 7 by an external solver). Each >= 0.
   void set_eta(const std::array<double, 4>& eta) {
     for (std::size_t i = 0; i < 4; ++i)
@@ -211,6 +218,11 @@ class Controller {
     w_prev_ = 0.0;
     phi_d_last_ = te.phi_d;
     e2_last_ = te.e2;
+    // Safe law: the heading weights of a start outside a safe set are chosen by the first step
+    // (it knows the hold interval the margin needs; docs/safe_law.md#start-outside).
+    std::fill(hw_lambda_.begin(), hw_lambda_.end(), 1.0);
+    std::fill(hw_rate_.begin(), hw_rate_.end(), 0.0);
+    hw_pending_ = safe;
     reset_ = true;
     return rep;
   }
@@ -225,6 +237,7 @@ class Controller {
       return fail(status::invalid_input);
     }
     dt_hold_ = dt;
+    if (hw_pending_) start_heading_weights(pose, obstacles);
     const Command c = evaluate(t, pose, ref, obstacles);
     if ((c.status & status::zero_command) == 0) advance(dt);
     return c;
@@ -281,6 +294,14 @@ class Controller {
     w_prev_ = diag_.w;
     phi_d_last_ = diag_.phi_d;  // held value while e1 < e1_min
     e2_last_ = diag_.err[1].e;  // the lifted e2 of the safe law
+    if (params_.method == Method::safe && dt > 0.0 && std::isfinite(dt)) {
+      for (std::size_t k = 0; k < diag_.n_obstacles; ++k) {  // lambda' of the last evaluate()
+        double& lam = hw_lambda_[k];
+        if (!(lam < 1.0)) continue;
+        lam = std::min(1.0, lam + dt * hw_rate_[k]);
+        if (1.0 - lam < 1e-9) lam = 1.0;
+      }
+    }
     if (params_.method == Method::inflexible || !(dt > 0.0) || !std::isfinite(dt)) return;
     const double kappa[2] = {params_.kappa_1, params_.kappa_2};
     for (int i = 0; i < 2; ++i) {
@@ -481,6 +502,8 @@ class Controller {
   static constexpr double kRefQ[2] = {0.95, 0.8};
   static constexpr double kRho0Floor = 0.1;      //!< m: rho_0 >= rho_inf (1 + m)
   static constexpr double kFollow = 0.5;         //!< gamma: share of the speed the bounds may use
+  //! Share of alpha h~ the heading weight's recovery may spend (docs/safe_law.md#start-outside).
+  static constexpr double kHeadingShare = 0.5;
 
   //! The joint filter's weights q = 1 / limit^2 (1 for no limit; q_u times surge_weight),
   //! clipped to its range.
@@ -552,18 +575,73 @@ class Controller {
     const double eps_phi = kNoiseSigmas * P.heading_noise + hold * w_lim;
     for (std::size_t k = 0; k < obstacles.size; ++k) {
       const Obstacle& o = obstacles[k];
-      const double r = o.safe_radius();
-      const double beta = std::max(o.beta, P.beta_ratio * r * r);
-      const double eps_p = kNoiseSigmas * P.position_noise + hold * (u_lim + o.velocity.norm());
-      const RobustCbf m = robust_cbf(beta, r, eps_p, eps_phi);
-      const JointCbfRow row =
-          detail::cbf_asym_row_impl(pose.x, pose.y, cphi, sphi, o, P.alpha, m.beta, m.r, m.h_off);
+      const RobustCbf m = robust_margin(o, eps_phi, hold, u_lim);
+      const double lam = hw_lambda_[k];
+      JointCbfRow row;
+      if (lam < 1.0) {  // a start outside the safe set: scaled weight, growing back
+        row = detail::cbf_asym_row_impl(pose.x, pose.y, cphi, sphi, o, P.alpha, lam * m.beta, m.r,
+                                        lam * m.h_off);
+        const HeadingRecovery rec =
+            heading_recovery(lam, row.h, heading_part(pose, cphi, sphi, o, m), P.alpha,
+                             kHeadingShare);
+        hw_rate_[k] = rec.rate;
+        row.b += rec.dh_dt;
+      } else {
+        row = detail::cbf_asym_row_impl(pose.x, pose.y, cphi, sphi, o, P.alpha, m.beta, m.r,
+                                        m.h_off);
+        hw_rate_[k] = 0.0;
+      }
       d.h[k] = row.h;
       ju_[k] = row.a_u;
       jw_[k] = row.a_w;
       jb_[k] = row.b;
       d.a[k] = row.a_w;
       d.b[k] = row.b;  // b - a_u u after the filter (the one-variable row at the applied u)
+    }
+  }
+
+  //! Safe law: the measurement-robust margin of obstacle o (docs/safe_law.md#robust-cbf).
+  RobustCbf robust_margin(const Obstacle& o, double eps_phi, double hold,
+                          double u_lim) const noexcept {
+    const ControllerParams& P = params_;
+    const double r = o.safe_radius();
+    const double beta = std::max(o.beta, P.beta_ratio * r * r);
+    const double eps_p = kNoiseSigmas * P.position_noise + hold * (u_lim + o.velocity.norm());
+    return robust_cbf(beta, r, eps_p, eps_phi);
+  }
+
+  //! beta~ G = beta~ g(theta^) + h_off: the heading part of h~ at full weight [m^2].
+  static double heading_part(const Pose& pose, double cphi, double sphi, const Obstacle& o,
+                             const RobustCbf& m) noexcept {
+    const double dx = o.position.x() - pose.x, dy = o.position.y() - pose.y;
+    const double dist = std::sqrt(dx * dx + dy * dy);
+    const double c = dist > 0.0 ? (cphi * dx + sphi * dy) / dist : 1.0;
+    return 0.25 * m.beta * (1.0 + c) * (1.0 + c) + m.h_off;
+  }
+
+  //! Safe law, first step after reset: lambda_o = 1 for every moving obstacle and every obstacle
+  //! whose robust h~ >= 0 at the start, else the weight that puts the start inside the safe set
+  //! (heading_weight_at_start; docs/safe_law.md#start-outside).
+  void start_heading_weights(const Pose& pose, Span<Obstacle> obstacles) noexcept {
+    hw_pending_ = false;
+    const ControllerParams& P = params_;
+    if (obstacles.size > hw_lambda_.size() || !all_finite(pose)) return;
+    const double cphi = std::cos(pose.phi), sphi = std::sin(pose.phi);
+    const double hold = P.sensing_delay + dt_hold_;
+    const double u_lim = std::isfinite(P.u_max) ? P.u_max : std::abs(u_prev_);
+    const double w_lim = std::isfinite(P.w_max) ? P.w_max : std::abs(w_prev_);
+    const double eps_phi = kNoiseSigmas * P.heading_noise + hold * w_lim;
+    for (std::size_t k = 0; k < obstacles.size; ++k) {
+      const Obstacle& o = obstacles[k];
+      // Static obstacles only: (0, 0) keeps the scaled row feasible; a moving one needs the
+      // side-on authority of the full weight (measured: scaling it traded a 0.11 m violation
+      // for infeasible steps and 0.44 m).
+      if (!obstacle_valid(o) || o.velocity.x() != 0.0 || o.velocity.y() != 0.0) continue;
+      const RobustCbf m = robust_margin(o, eps_phi, hold, u_lim);
+      const JointCbfRow row =
+          detail::cbf_asym_row_impl(pose.x, pose.y, cphi, sphi, o, P.alpha, m.beta, m.r, m.h_off);
+      const double room = row.distance * row.distance - m.r * m.r;
+      hw_lambda_[k] = heading_weight_at_start(row.h, room, heading_part(pose, cphi, sphi, o, m));
     }
   }
 
@@ -649,6 +727,10 @@ class Controller {
   double e1_nominal_ = 0.0;    //!< safe law: e1_n [m]
   double e2_last_ = 0.0;       //!< safe law: lifted e2 of the last step [rad]
   double dt_hold_ = 0.0;       //!< the hold interval of the current step (0 for evaluate alone)
+  //! Safe law: heading-weight scale lambda_o and its rate from the last evaluate()
+  //! (docs/safe_law.md#start-outside); hw_pending_: the first step after reset sets lambda.
+  std::vector<double> hw_lambda_, hw_rate_;
+  bool hw_pending_ = false;
   double w_prev_ = 0.0;
   bool reset_ = false;
   double t0_ = 0.0;

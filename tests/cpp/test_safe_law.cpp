@@ -418,3 +418,98 @@ TEST_CASE("safe law: two close static obstacles and a side-on moving one stay fe
   CHECK(fails == 0);
   CHECK(st.filter_steps > 0);
 }
+
+TEST_CASE("safe law: start outside the safe set: dh~/dt through lambda equals central differences") {
+  // h~(t) = d^2 - lambda(t) (beta g(theta) + h_off) - r^2 along the unicycle arc, the obstacle's
+  // motion and lambda' (docs/safe_law.md#start-outside).
+  auto g = st_test::rng(907);
+  const std::size_t n = st_test::scaled(10, 1000);
+  int fails = 0;
+  std::size_t growing = 0;
+  const double share = 0.5;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Pose pose{uniform(g, -20, 20), uniform(g, -20, 20), uniform(g, -4, 4)};
+    Obstacle o;
+    o.radius = uniform(g, 0.1, 3.0);
+    o.margin = uniform(g, 0.0, 3.0);
+    const double r = o.safe_radius(), beta = uniform(g, 0.1, 0.5) * r * r, off = uniform(g, 0.0, 0.3);
+    const double d = r * uniform(g, 1.0, 1.3), a = uniform(g, -kPi, kPi);
+    o.position = pose.position() + d * Vec2(std::cos(a), std::sin(a));
+    o.velocity = st_test::coin(g, 0.5) ? Vec2::Zero() : random_vec(g, -1, 1);
+    const double lam = st_test::coin(g, 0.1) ? 1.0 : uniform(g, 0.0, 1.0);
+    const double u = uniform(g, -3, 3), w = uniform(g, -2, 2), alpha = uniform(g, 0.1, 2.0);
+    const JointCbfRow row = cbf_asym_row(pose, o, alpha, lam * beta, r, lam * off);
+    // beta G from the definition (atan2), independent of the row's trig
+    const double th = pose.phi - std::atan2(o.position.y() - pose.y, o.position.x() - pose.x);
+    const double beta_g = 0.25 * beta * (1 + std::cos(th)) * (1 + std::cos(th)) + off;
+    const HeadingRecovery rec = heading_recovery(lam, row.h, beta_g, alpha, share);
+    growing += rec.rate > 0.0;
+    auto h_at = [&](double s) {
+      const double l = lam + s * rec.rate;
+      return h_asym_def(integrate_exact(pose, u, w, s), o.position + s * o.velocity, l * beta, r, l * off);
+    };
+    const double eps = 1e-5;
+    const double fd = (h_at(eps) - h_at(-eps)) / (2 * eps);
+    const double an = cbf_joint_h_dot(row, u, w, alpha) + rec.dh_dt;
+    const double scale = 1.0 + 2 * d * (std::abs(u) + o.velocity.norm()) +
+                         beta * (std::abs(w) + (std::abs(u) + o.velocity.norm()) / d + alpha);
+    ST_LOOP_CHECK(fails, std::abs(fd - an) <= 1e-7 * scale, "fd=" << fd << " an=" << an << " lam=" << lam);
+    // the bounds the derivation uses: 0 <= lambda' <= alpha (1 - lambda), the cost at most
+    // share alpha h~, nothing while h~ <= 0
+    ST_LOOP_CHECK(fails, rec.rate >= 0.0 && rec.rate <= alpha * (1.0 - lam) * (1 + 1e-15), "rate " << rec.rate);
+    ST_LOOP_CHECK(fails, row.h > 0.0 ? rec.dh_dt >= -share * alpha * row.h * (1 + 1e-12) : rec.rate == 0.0,
+                  "dh_dt " << rec.dh_dt << " h " << row.h);
+  }
+  CHECK(fails == 0);
+  CHECK(growing > n / 4);
+  // the start weight puts h~ halfway between the disc r~ and 0
+  const double room = 1.2, bg = 5.0;
+  const double lam0 = heading_weight_at_start(room - bg, room, bg);
+  CHECK(room - lam0 * bg == doctest::Approx(room / 2));
+  CHECK(heading_weight_at_start(0.1, 3.0, 2.9) == 1.0);
+  CHECK(heading_weight_at_start(-0.5, -0.1, 0.4) == 0.0);
+}
+
+TEST_CASE("safe law: a start just outside a static disc facing it (h < 0) never enters the disc") {
+  // The campaign runs sensing/*/7/00186 and shapes/lemniscate/7/00118: the start 7-16 cm outside
+  // the safe disc, facing the obstacle, so h = d^2 - beta g - r^2 < 0 with the full heading weight.
+  auto g = st_test::rng(908);
+  const ControllerParams P = safe_params();
+  int fails = 0;
+  std::size_t scaled_starts = 0, recovered = 0;
+  double min_clear = kInf;
+  const int runs = static_cast<int>(std::min<std::size_t>(16, st_test::scaled(10000, 8)));
+  for (int i = 0; i < runs; ++i) {
+    const Line ref{Vec2(0, 0), Vec2(uniform(g, 0.3, 0.6), 0)};
+    // static: the scaled row keeps (0, 0) admissible (moving obstacles keep the full weight)
+    const Obstacle o = make_obstacle(Vec2(uniform(g, -5, 5), uniform(g, 8, 12)), Vec2::Zero(),
+                                     uniform(g, 1.0, 2.0), uniform(g, 2.0, 3.0));
+    const double r = o.safe_radius(), a = uniform(g, -kPi, kPi);
+    const Vec2 p0 = o.position + r * uniform(g, 1.005, 1.04) * Vec2(std::cos(a), std::sin(a));
+    const Pose start{p0.x(), p0.y(), a + kPi + uniform(g, -0.5, 0.5)};  // facing the obstacle
+    const double dt = i % 3 == 0 ? 0.01 : 0.001;
+    Controller ctrl(P);
+    std::vector<Obstacle> now = {o};
+    ctrl.reset(0.0, start, ref.sample(0.0), now);
+    Pose pose = start;
+    const int steps = static_cast<int>(std::lround(40.0 / dt));
+    for (int k = 0; k < steps; ++k) {
+      const double t = k * dt;
+      now[0].position = o.position_at(t);
+      const double clear = (pose.position() - now[0].position).norm() - r;
+      min_clear = std::min(min_clear, clear);
+      ST_LOOP_CHECK(fails, clear >= 0.0, "clearance " << clear << " at t=" << t << " run " << i);
+      const Command c = ctrl.step(t, pose, ref.sample(t), now, dt);
+      if (k == 0) scaled_starts += ctrl.heading_weight_scale(0) < 1.0;
+      ST_LOOP_CHECK(fails, (c.status & status::filter_infeasible) == 0, "infeasible at t=" << t);
+      ST_LOOP_CHECK(fails, std::isfinite(c.u) && std::isfinite(c.w), "NaN");
+      pose = integrate_exact(pose, c.u, c.w, dt);
+    }
+    recovered += ctrl.heading_weight_scale(0) >= 0.99;
+  }
+  CHECK(fails == 0);
+  CHECK(scaled_starts == static_cast<std::size_t>(runs));
+  CHECK(2 * recovered >= static_cast<std::size_t>(runs));  // lambda back near 1 within 40 s
+  MESSAGE("start outside the safe set: " << runs << " runs, min clearance " << min_clear << " m, lambda >= 0.99 at 40 s in "
+                                         << recovered);
+}

@@ -80,6 +80,37 @@ def test_safe_campaign_runs_are_safe_and_complete(family: str, index: int) -> No
     assert not row["limits"]
 
 
+#: The campaign runs (seed 7) that left the safe set before the heading weight was scaled at a
+#: start outside the safe set (docs/safe_law.md#start-outside): each starts 7-16 cm outside a
+#: safe disc facing the obstacle, h < 0 with the full heading weight.
+START_OUTSIDE = [(f"sensing/{v}", 186) for v in ("noise-2mm", "noise-10mm", "delay-10ms",
+                                               "delay-30ms")] + [("shapes/lemniscate", 118)]
+
+
+@pytest.mark.parametrize("label,index", START_OUTSIDE)
+def test_safe_starts_outside_the_safe_set_stay_out_of_the_disc(label: str, index: int) -> None:
+    base = label.split("/")[0]
+    fam = next(f for f in load_families(base) if f.label == label)
+    spec = sample_run(fam, 7, index)
+    # the start is outside the disc but outside the safe set (h < 0 at full weight)
+    x, y, phi = spec.initial_pose
+    p = preset_params(spec.scale, "safe")
+    h0 = []
+    for o in spec.obstacles:
+        c = o.to_core()
+        r = c.safe_radius()
+        dx, dy = c.position[0] - x, c.position[1] - y
+        g = (1 + math.cos(phi - math.atan2(dy, dx))) ** 2 / 4
+        assert math.hypot(dx, dy) > r
+        h0.append(dx * dx + dy * dy - max(c.beta, p.beta_ratio * r * r) * g - r * r)
+    assert min(h0) < 0
+    row = execute(RunTask(fam, 7, index, "safe"))
+    assert row["clearance_min"] >= -1e-3, row["clearance"]  # true pose
+    assert row["infeasible_steps"] == 0
+    assert not row["collision"]
+    assert not row["limits"]
+
+
 def test_safe_preset_on_the_paper_scenario() -> None:
     """The paper's scenario at 10 ms: safe on the true pose, errors inside their funnels, limits
     respected, no lost guarantee."""

@@ -1989,7 +1989,7 @@ class Controller:
     @property
     def e2_rewinds(self) -> int:
         """
-        Safe law: times step() took e2 on its other branch since reset (docs/safe_law.md, 3.10).
+        Safe law: times step() took e2 on its other branch since reset (docs/safe_law.md, 3.11).
         """
     @property
     def eta(self) -> numpy.typing.NDArray[numpy.float64]:

@@ -286,8 +286,15 @@ void wrap_controller(py::module_& m) {
       },
       "Auxiliary states eta (1r, 1l, 2r, 2l), eq. (7), for the next step's time.");
   ctl.def_property_readonly("e2_rewinds", &Controller::e2_rewinds,
-                            "Safe law: times step() took e2 on its other branch since reset "
-                            "(docs/safe_law.md, 3.11).");
+                            "Safe law: times step() / advance() took e2 on its other branch "
+                            "since reset (docs/safe_law.md, 3.11).");
+  ctl.def("set_hold_interval", &Controller::set_hold_interval, py::arg("dt"),
+          "The hold interval [s] the next evaluate() assumes (how long its command acts): the "
+          "safe law's sampled-time margin and start weights. step(dt) sets it to dt; set it "
+          "before evaluate() when advancing by measured intervals (as safetrack-bridge does). "
+          "Ignored unless finite and > 0.");
+  ctl.def_property_readonly("hold_interval", &Controller::hold_interval,
+                            "The hold interval [s] of the next evaluate() (0: continuous time).");
   ctl.def_property_readonly("e2_lifted", &Controller::e2_lifted,
                             "Safe law: the lifted e2 the next step starts from [rad].");
   ctl.def(

@@ -144,7 +144,7 @@ def ruff_format(text: str) -> str:
 
 #: A property setter's argument: pybind11 names it arg0 (or arg1 after a py::is_method), which
 #: is what an IDE shows for `obj.field = ...`; it is the new value.
-_SETTER_ARG = re.compile(r"(@(\w+)\.setter\n\s+def \2\(\s*self, )arg[01]:")
+_SETTER_ARG = re.compile(r"(@(\w+)\.setter\n\s+def \2\(\s*self,\s+)arg[01]:")
 
 
 def fixup(text: str) -> str:

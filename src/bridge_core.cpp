@@ -475,6 +475,7 @@ void BridgeCore::control(Clock::time_point trigger) noexcept {
   const safetrack::Span<safetrack::Obstacle> obstacles(obstacles_.data(), obstacles_.size());
 
   const Clock::time_point c0 = transport_.now();
+  const bool first_after_reset = need_reset_;
   if (need_reset_) {
     try {
       const safetrack::ResetReport rep = controller_.reset(t, pose_.pose, ref_, obstacles);
@@ -505,9 +506,16 @@ void BridgeCore::control(Clock::time_point trigger) noexcept {
     need_reset_ = false;
     pending_advance_ = false;
     logged_reset_failure_ = false;
+    hold_estimate_ = 1.0 / config_.rate_hz;  // no interval measured yet
   } else if (pending_advance_ && t > t_last_) {
     controller_.advance(t - t_last_);
   }
+  // The command acts until the next pose: its hold interval (the safe law's sampled-time
+  // margin) is taken to be the last measured one, the configured period at a (re)start.
+  // (at most the watchdog timeout: a longer gap zero-commands the robot anyway)
+  if (t > t_last_ && !first_after_reset)
+    hold_estimate_ = std::min(t - t_last_, config_.watchdog_timeout);
+  controller_.set_hold_interval(hold_estimate_);
   const safetrack::Command c = controller_.evaluate(t, pose_.pose, ref_, obstacles);
   pending_advance_ = (c.status & safetrack::status::zero_command) == 0;
   t_last_ = t;

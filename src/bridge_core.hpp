@@ -287,6 +287,7 @@ class BridgeCore {
   bool started_ = false;       //!< utime0 fixed
   bool need_reset_ = true;
   bool pending_advance_ = false;
+  double hold_estimate_ = 0.01;  //!< [s] the hold interval given to the controller (set at reset)
   bool tripped_ = false;
   bool resumed_ = false;
   bool logged_reset_failure_ = false;

@@ -147,7 +147,16 @@ class Controller {
   double t0() const { return t0_; }
   //! eta in the order (1r, 1l, 2r, 2l).
   std::array<double, 4> eta() const { return eta_; }
-  //! Safe law: how many times step() took e2 on its other branch since reset (3.11).
+  //! The hold interval [s] the next evaluate() assumes: how long its command will act until the
+  //! next one (the safe law's sampled-time margin, docs/safe_law.md#robust-cbf, and its start
+  //! weights, 3.10). step(dt) sets it to dt; a caller that runs evaluate() + advance() with
+  //! measured intervals (safetrack-bridge, the log replay) sets it before each evaluate(). A
+  //! value that is not finite and > 0 is ignored. 0 (the default) is the continuous-time model.
+  void set_hold_interval(double dt) noexcept {
+    if (std::isfinite(dt) && dt > 0.0) dt_hold_ = dt;
+  }
+  double hold_interval() const { return dt_hold_; }
+  //! Safe law: how many times step() / advance() took e2 on its other branch since reset (3.11).
   std::uint64_t e2_rewinds() const { return rewinds_; }
   //! Safe law: the lifted e2 the next evaluate() starts from [rad] (the last step's, rewound).
   double e2_lifted() const { return e2_last_; }
@@ -248,7 +257,6 @@ class Controller {
       return refuse(status::invalid_input);
     }
     dt_hold_ = dt;
-    if (hw_pending_) start_heading_weights(pose, obstacles);
     const Command c = evaluate(t, pose, ref, obstacles);
     if ((c.status & status::zero_command) == 0) advance(dt);
     return c;
@@ -267,6 +275,9 @@ class Controller {
     if (!reset_) return refuse(status::not_reset);
     if (obstacles.size > params_.max_obstacles) return refuse(status::too_many_obstacles);
     if (!inputs_valid(t, pose, ref, obstacles)) return refuse(status::invalid_input);
+    // Safe law: the start weights (3.10) need the hold interval, so the first evaluate() that
+    // has one (from step() or set_hold_interval()) chooses them; never in continuous time.
+    if (hw_pending_ && dt_hold_ > 0.0) start_heading_weights(pose, obstacles);
     std::uint32_t st = status::ok;
     d.resize(obstacles.size);  // every per-obstacle element is written below
 
@@ -313,15 +324,17 @@ class Controller {
         if (1.0 - lam < 1e-9) lam = 1.0;
       }
     }
-    if (params_.method == Method::inflexible || !(dt > 0.0) || !std::isfinite(dt)) return;
-    const double kappa[2] = {params_.kappa_1, params_.kappa_2};
-    for (int i = 0; i < 2; ++i) {
-      const ErrorSignals& s = diag_.err[i];
-      // sigma = 0 except for the safe law (tau + 0.0 == tau: the other methods are unchanged).
-      eta_[2 * i] = eta_step_exact(eta_[2 * i], s.gain_r, kappa[i], s.tau_r + s.sigma_r, dt);
-      eta_[2 * i + 1] =
-          eta_step_exact(eta_[2 * i + 1], s.gain_l, kappa[i], s.tau_l + s.sigma_l, dt);
+    if (params_.method != Method::inflexible && dt > 0.0 && std::isfinite(dt)) {
+      const double kappa[2] = {params_.kappa_1, params_.kappa_2};
+      for (int i = 0; i < 2; ++i) {
+        const ErrorSignals& s = diag_.err[i];
+        // sigma = 0 except for the safe law (tau + 0.0 == tau: the other methods are unchanged).
+        eta_[2 * i] = eta_step_exact(eta_[2 * i], s.gain_r, kappa[i], s.tau_r + s.sigma_r, dt);
+        eta_[2 * i + 1] =
+            eta_step_exact(eta_[2 * i + 1], s.gain_l, kappa[i], s.tau_l + s.sigma_l, dt);
+      }
     }
+    // (also without a time step: e2_last_ above is the lifted value the next evaluate starts from)
     if (params_.method == Method::safe && std::abs(e2_last_) > kRewind) rewind_e2();
   }
 
@@ -578,6 +591,9 @@ class Controller {
         std::max({0.5 * P.perf_1.rho_inf, k * sp, sp / kNoiseHeading,
                   std::isfinite(P.w_max) && P.w_max > 0.0
                       ? vd0 / (P.standoff_rate_ratio * P.w_max) : 0.0});
+    if (!std::isfinite(e1n))
+      detail::require(false, "standoff_rate_ratio", P.standoff_rate_ratio,
+                      "(0, inf) with |p_d'(t0)| / (standoff_rate_ratio w_max) finite");
     double w2 = k * (sh + (sp > 0.0 ? sp / (e1n - k * sp) : 0.0));
     if (std::isfinite(P.w_max)) w2 += P.sensing_delay * P.w_max;
     e1_nominal_ = e1n;

@@ -1964,6 +1964,10 @@ class Controller:
         """
         Overwrite eta (1r, 1l, 2r, 2l), each finite and >= 0 (ValueError otherwise).
         """
+    def set_hold_interval(self, dt: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        """
+        The hold interval [s] the next evaluate() assumes (how long its command acts): the safe law's sampled-time margin and start weights. step(dt) sets it to dt; set it before evaluate() when advancing by measured intervals (as safetrack-bridge does). Ignored unless finite and > 0.
+        """
     def step(
         self,
         t: typing.SupportsFloat | typing.SupportsIndex,
@@ -1989,12 +1993,17 @@ class Controller:
     @property
     def e2_rewinds(self) -> int:
         """
-        Safe law: times step() took e2 on its other branch since reset (docs/safe_law.md, 3.11).
+        Safe law: times step() / advance() took e2 on its other branch since reset (docs/safe_law.md, 3.11).
         """
     @property
     def eta(self) -> numpy.typing.NDArray[numpy.float64]:
         """
         Auxiliary states eta (1r, 1l, 2r, 2l), eq. (7), for the next step's time.
+        """
+    @property
+    def hold_interval(self) -> float:
+        """
+        The hold interval [s] of the next evaluate() (0: continuous time).
         """
     @property
     def is_reset(self) -> bool:

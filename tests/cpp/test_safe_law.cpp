@@ -634,3 +634,45 @@ TEST_CASE("safe law: a start just outside a static disc facing it (h < 0) never 
   MESSAGE("start outside the safe set: " << runs << " runs, min clearance " << min_clear << " m, lambda >= 0.99 at 40 s in "
                                          << recovered);
 }
+
+TEST_CASE("safe law: set_hold_interval + evaluate + advance is step, start weights included") {
+  // The bridge's path (evaluate() + advance() with a hold interval it sets) must compute what
+  // step(dt) computes, including the start weights of a start outside a safe set (3.10).
+  const ControllerParams P = safe_params();
+  const Line ref{Vec2(0, 0), Vec2(0.5, 0)};
+  // facing a static disc from just outside it: h < 0 at full heading weight
+  const std::vector<Obstacle> obs = {make_obstacle(Vec2(6.1, 0.3), Vec2::Zero(), 2.0, 2.0),
+                                     make_obstacle(Vec2(30, -1), Vec2(-0.2, 0.1), 1.0, 1.0)};
+  const Pose start{2.0, 0.1, 0.05};
+  Controller a(P), b(P);
+  a.reset(0.0, start, ref.sample(0.0), obs);
+  b.reset(0.0, start, ref.sample(0.0), obs);
+  CHECK(b.hold_interval() == 0.0);
+  b.set_hold_interval(-1.0);  // ignored
+  b.set_hold_interval(std::numeric_limits<double>::quiet_NaN());
+  CHECK(b.hold_interval() == 0.0);
+  const double dt = 0.01;
+  Pose pa = start, pb = start;
+  for (int k = 0; k < 2000; ++k) {
+    const double t = k * dt;
+    std::vector<Obstacle> now = obs;
+    for (auto& o : now) o.position = o.position_at(t);
+    const Command ca = a.step(t, pa, ref.sample(t), now, dt);
+    b.set_hold_interval(dt);
+    const Command cb = b.evaluate(t, pb, ref.sample(t), now);
+    b.advance(dt);
+    CAPTURE(k);
+    REQUIRE(ca.u == cb.u);
+    REQUIRE(ca.w == cb.w);
+    REQUIRE(ca.status == cb.status);
+    pa = integrate_exact(pa, ca.u, ca.w, dt);
+    pb = integrate_exact(pb, cb.u, cb.w, dt);
+  }
+  CHECK(a.heading_weight_scale(0) == b.heading_weight_scale(0));
+  // the start weight acted: the first obstacle's scale was below 1 at the start
+  Controller c(P);
+  c.reset(0.0, start, ref.sample(0.0), obs);
+  c.step(0.0, start, ref.sample(0.0), obs, dt);
+  CHECK(c.heading_weight_scale(0) < 1.0);
+  CHECK(c.heading_weight_scale(1) == 1.0);  // a moving obstacle keeps its full weight
+}

@@ -10,8 +10,8 @@ processes (``safetrack.lab.hil.run_hil``), each run on its own loopback udpm por
   ~0.1 ms pose -> command latency, during which the previous command still acts).
 - ``lockstep``: the first 20 s (the approach and the avoidance) with each command acting from
   its pose's measurement time, the zero-order hold of ``simulate``: agreement within 1e-6 m,
-  1e-6 m/s and 1e-4 rad/s until the CBF first acts (the remainder is the microsecond rounding
-  of the utimes, which the safe law's margin sees through the hold interval).
+  1e-6 m/s and 1e-4 rad/s (the remainder is the microsecond rounding of the utimes, which the
+  safe law's margin also sees through the hold interval the bridge measures).
 - The recorded log replays into ``plot-log`` (also renamed as a real robot's log would be).
 
 The bridge's watchdog is 0.25 s here (0.05 s by default) so that a scheduling stall of a loaded
@@ -162,13 +162,9 @@ def test_realtime_agrees_with_simulate(realtime: dict[str, Any], scenario: Any) 
 
 
 def test_lockstep_equals_simulate(lockstep: dict[str, Any], scenario: Any) -> None:
-    """Equal to simulate's run until the CBF first acts (t = 11.4 s). From there the runs may
-    part: the safe law's margin grows with the hold interval, which the bridge measures from the
-    utimes (8333 or 8334 us, not 1/120 s), and a row that binds at one step in one run may bind
-    a step later in the other (measured: 4 mm apart 0.5 s later). Both runs are safe."""
     assert lockstep["lost"] == 0
     assert all(c > 0 for c in lockstep["min_clearance"])
-    d = compare(lockstep, scenario, 11.0)
+    d = compare(lockstep, scenario, LOCKSTEP_DURATION)
     assert d["position"] < 1e-6, d
     assert d["u"] < 1e-6, d
     assert d["w"] < 1e-4, d

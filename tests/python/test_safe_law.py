@@ -133,3 +133,16 @@ def test_safe_preset_on_the_paper_scenario() -> None:
     assert np.all(eta >= 0) and np.all(np.isfinite(eta))
     after = t >= 20.0
     assert np.mean(np.abs(np.asarray(res.e1)[after])) <= 0.5
+
+
+@pytest.mark.parametrize(("time_model", "dt"), [("zoh", 1e-3), ("zoh", 1e-2), ("continuous", None)])
+def test_safe_preset_meets_the_five_objectives(time_model: str, dt: float | None) -> None:
+    """Issue 7: on the paper scenario the safe preset meets REPORT.md's five objectives at 1 and
+    10 ms and in continuous time (the paper's measurements, safetrack.paper.runs)."""
+    from safetrack.paper.runs import execute, objectives
+
+    sc = load_scenario("paper")
+    run = execute(sc, "safe", "proposed", time_model, dt, params=sc.preset("safe"))
+    obj = objectives(run.metrics)
+    assert obj["all"], obj
+    assert min(run.metrics["min_clearance"]) > 0.1

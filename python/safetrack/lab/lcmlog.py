@@ -564,7 +564,8 @@ def replay(log: LcmLog, scenario: Any, params: Any = None, robot: str | None = N
     """Recompute every control step of the bridge with ``safetrack.Controller`` from the
     logged motion capture, following the bridge's step (bridge_core.hpp): reset at the first
     step (t = scenario.t0), then ``advance(t - t_prev)`` -- skipped after a zero-command step
-    -- and ``evaluate(t, pose, reference(t), obstacles at t)``, t = t0 + (utime - utime0) 1e-6,
+    -- ``set_hold_interval`` (the last measured interval; 1 / rate_hz at the first step) and
+    ``evaluate(t, pose, reference(t), obstacles at t)``, t = t0 + (utime - utime0) 1e-6,
     yaw from the quaternion by the bridge's formula, then the wheels' ``command(u, w)``.
 
     The steps are the control commands and control status messages of the log (by seq: a step
@@ -584,6 +585,10 @@ def replay(log: LcmLog, scenario: Any, params: Any = None, robot: str | None = N
     seqs = sorted(set(status_row) | set(cmd_row))
     nw = int(cm.nwheels[next(iter(cmd_row.values()))]) if cmd_row else 0
     ctl = Controller(params if params is not None else scenario.params)
+    lcm_settings = scenario.extra.get("lcm", {}) if getattr(scenario, "extra", None) else {}
+    rate_hz = float(lcm_settings.get("rate_hz", 1.0 / float(scenario.dt)))
+    watchdog = float(lcm_settings.get("watchdog_timeout", 0.05))
+    hold = 1.0 / rate_hz
     wheels = scenario.wheels
     out_seq: list[int] = []
     out_t: list[float] = []
@@ -613,8 +618,12 @@ def replay(log: LcmLog, scenario: Any, params: Any = None, robot: str | None = N
         obstacles = [o.at(t) for o in scenario.obstacles]
         if len(out_seq) == 0:
             ctl.reset(t, pose, p_d, v_d, obstacles)
+            hold = 1.0 / rate_hz  # the bridge's hold interval before one is measured
         elif pending and t > t_last:
             ctl.advance(t - t_last)
+        if len(out_seq) > 0 and t > t_last:
+            hold = min(t - t_last, watchdog)  # the last measured interval, as the bridge
+        ctl.set_hold_interval(hold)
         c = ctl.evaluate(t, pose, p_d, v_d, obstacles)
         pending = (int(c.status) & int(core_status.zero_command)) == 0
         t_last = t

@@ -476,6 +476,14 @@ class Controller {
     const SurgeSpeed u = surge_speed(law, d.a_surge, te.e2, ang.cos_e2, P.cos_e2_min, u_prev_);
     if (u.singular && P.method != Method::safe) st |= status::e2_singular;
     d.u_star = u.u_star;
+    if (P.method == Method::safe && dt_hold_ > 0.0 && ang.cos_e2 > 0.0) {
+      // Sampled time (docs/safe_law.md, 3.12): held for dt, the command may not close e1 below e1_n / 2 within the
+      // step, e1 + dt (v_r - u cos e2) >= e1_n / 2 (v_r the reference's radial speed); the
+      // mismatch with A is absorbed like any other (sigma_1).
+      const double v_r = reference_radial_speed(ang.cos_phi_d, ang.sin_phi_d, ref.velocity);
+      const double cap = std::max(0.0, (v_r + (te.e1 - 0.5 * e1_nominal_) / dt_hold_) / ang.cos_e2);
+      d.u_star = std::min(d.u_star, cap);
+    }
     d.u = d.u_star;
     if (std::abs(d.u) > P.u_max) {
       if (P.method != Method::safe) st |= status::u_saturated;  // safe: from the joint filter

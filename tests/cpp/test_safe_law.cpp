@@ -676,3 +676,30 @@ TEST_CASE("safe law: set_hold_interval + evaluate + advance is step, start weigh
   CHECK(c.heading_weight_scale(0) < 1.0);
   CHECK(c.heading_weight_scale(1) == 1.0);  // a moving obstacle keeps its full weight
 }
+
+TEST_CASE("safe law: sampled at 10 ms, a fast catch-up does not run over the reference") {
+  // Campaign layout sampling/10ms/7/00021: at t = 107.2 s the robot caught up at u_max and, held
+  // for 10 ms per command, closed e1 from 0.135 m to 0.002 m in four steps; phi_d then turned
+  // faster than w_max and e2 left its funnel. The one-step cap on the closing speed (3.12) keeps
+  // e1 >= e1_n / 2 and the run completes with every claim asserted at every step.
+  const ControllerParams P = safe_params();
+  const Sinusoid ref{0.528681158245577, -11.992083858300495, 0.06530079362661328, 0.0, 0.0};
+  const std::vector<Obstacle> obs = {
+      make_obstacle(Vec2(18.32215839292325, -12.070626660987957), Vec2::Zero(), 1.9603088009188534,
+                    2.720543404908169),
+      make_obstacle(Vec2(68.44307796123165, -6.760761354717825), Vec2::Zero(), 1.7529528041850277,
+                    2.5560818419702067)};
+  const Pose start{8.441819796947483, 13.729818853116125, -2.836748659896811};
+  LoopStats st;
+  int fails = 0;
+  check_run(P, ref, obs, start, 0.01, 150.0, st, fails);
+  CHECK(fails == 0);
+  SimulationOptions opt;
+  opt.dt = 0.01;
+  opt.t_final = 150.0;
+  const SimulationResult r = simulate(P, ref, obs, start, opt);
+  double min_late = kInf;
+  for (std::size_t k = 0; k < r.rows(); ++k)
+    if (r.t[k] >= 100.0 && r.t[k] <= 115.0) min_late = std::min(min_late, r.e1[k]);
+  CHECK(min_late > 0.03);  // e1_n / 2 ~ 0.06 m here (0.002 m without the cap)
+}

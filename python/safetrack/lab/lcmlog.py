@@ -560,6 +560,14 @@ def _check_replayable(scenario: Any) -> None:
                          "restart = \"resume\" only")
 
 
+def _bridge_hold(scenario: Any) -> tuple[float, float]:
+    """The bridge's hold interval at a start, 1 / rate_hz, and its cap, the watchdog timeout
+    [s] (src/bridge_config.hpp defaults: rate_hz = 1 / dt, watchdog_timeout = 0.05)."""
+    settings = scenario.extra.get("lcm", {}) if getattr(scenario, "extra", None) else {}
+    rate_hz = float(settings.get("rate_hz", 1.0 / float(scenario.dt)))
+    return 1.0 / rate_hz, float(settings.get("watchdog_timeout", 0.05))
+
+
 def replay(log: LcmLog, scenario: Any, params: Any = None, robot: str | None = None) -> Replay:
     """Recompute every control step of the bridge with ``safetrack.Controller`` from the
     logged motion capture, following the bridge's step (bridge_core.hpp): reset at the first
@@ -585,10 +593,8 @@ def replay(log: LcmLog, scenario: Any, params: Any = None, robot: str | None = N
     seqs = sorted(set(status_row) | set(cmd_row))
     nw = int(cm.nwheels[next(iter(cmd_row.values()))]) if cmd_row else 0
     ctl = Controller(params if params is not None else scenario.params)
-    lcm_settings = scenario.extra.get("lcm", {}) if getattr(scenario, "extra", None) else {}
-    rate_hz = float(lcm_settings.get("rate_hz", 1.0 / float(scenario.dt)))
-    watchdog = float(lcm_settings.get("watchdog_timeout", 0.05))
-    hold = 1.0 / rate_hz
+    start_hold, watchdog = _bridge_hold(scenario)
+    hold = start_hold
     wheels = scenario.wheels
     out_seq: list[int] = []
     out_t: list[float] = []
@@ -618,7 +624,7 @@ def replay(log: LcmLog, scenario: Any, params: Any = None, robot: str | None = N
         obstacles = [o.at(t) for o in scenario.obstacles]
         if len(out_seq) == 0:
             ctl.reset(t, pose, p_d, v_d, obstacles)
-            hold = 1.0 / rate_hz  # the bridge's hold interval before one is measured
+            hold = start_hold  # the bridge's hold interval before one is measured
         elif pending and t > t_last:
             ctl.advance(t - t_last)
         if len(out_seq) > 0 and t > t_last:
@@ -628,15 +634,10 @@ def replay(log: LcmLog, scenario: Any, params: Any = None, robot: str | None = N
         pending = (int(c.status) & int(core_status.zero_command)) == 0
         t_last = t
         u_, w_, sp = _wheel_command(wheels, c, nw)
-        out_seq.append(q)
-        out_t.append(t)
-        out_u.append(u_)
-        out_w.append(w_)
-        out_speeds.append(sp)
-        logged = _logged_command(cm, ci, nw)
-        lu.append(logged[0])
-        lw.append(logged[1])
-        ls.append(logged[2])
+        for col, v in zip((out_seq, out_t, out_u, out_w, out_speeds), (q, t, u_, w_, sp)):
+            col.append(v)
+        for col, v in zip((lu, lw, ls), _logged_command(cm, ci, nw)):
+            col.append(v)
     n = len(out_seq)
     return Replay(
         seq=np.asarray(out_seq, dtype=np.int64), t=np.asarray(out_t), u=np.asarray(out_u),

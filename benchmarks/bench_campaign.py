@@ -35,6 +35,10 @@ from safetrack import _core
 from safetrack.campaign import CampaignConfig, load_families, run_campaign, sample_run
 from safetrack.campaign.runner import preset_params
 
+#: Every figure runs this preset, bare and through the campaign alike (the campaign's default
+#: is safe; the engine's cost does not depend on the law, and the earlier figures were robust's).
+PRESET = "robust"
+
 
 def _median_time(fn: Callable[[], object], n: int = 5) -> float:
     ts = []
@@ -46,7 +50,7 @@ def _median_time(fn: Callable[[], object], n: int = 5) -> float:
 
 
 def bench_sensing() -> None:
-    sc = st.scenarios.get_scenario("paper", preset="robust")
+    sc = st.scenarios.get_scenario("paper", preset=PRESET)
     args = (sc.params, sc.reference, sc.obstacles, sc.initial_pose)
     sp = _core.SensorParams(position_std=0.002, heading_std=0.0035, delay_steps=3, seed=1)
 
@@ -74,7 +78,7 @@ def bare_times(n: int, start: int = 0, step: int = 1) -> list[float]:
     times = []
     for i in range(start, n, step):
         spec = sample_run(fam, 1, i)
-        params = preset_params(spec.scale, "robust")
+        params = preset_params(spec.scale, PRESET)
         obs = [o.to_core() for o in spec.obstacles]
         t = time.perf_counter()
         try:
@@ -89,6 +93,7 @@ def bare_times(n: int, start: int = 0, step: int = 1) -> list[float]:
 def campaign_wall(n: int, workers: int, engine: str = "local") -> float:
     with tempfile.TemporaryDirectory() as d:
         cfg = CampaignConfig(families=["static"], runs=n, seed=1, out=Path(d), engine=engine,
+                             preset=PRESET,
                              workers=workers, progress=False, figures=False)
         t = time.perf_counter()
         run_campaign(cfg)
@@ -146,14 +151,14 @@ def bench_cpu(n: int) -> None:
     c0 = time.process_time()
     for i in range(n):
         spec = sample_run(fam, 1, i)
-        params = preset_params(spec.scale, "robust")
+        params = preset_params(spec.scale, PRESET)
         _core.simulate(params, spec.reference(), [o.to_core() for o in spec.obstacles],
                        list(spec.initial_pose), t_final=spec.duration, dt=spec.dt)
     bare = time.process_time() - c0
     sim_cpu = met_cpu = 0.0
     for i in range(min(n, 10)):
         c = time.process_time()
-        spec, res, _ = simulate_task(RunTask(fam, 1, i, "robust"))
+        spec, res, _ = simulate_task(RunTask(fam, 1, i, PRESET))
         sim_cpu += time.process_time() - c
         c = time.process_time()
         run_metrics(res, spec.obstacles, u_max=3.0, w_max=2.0)
@@ -165,6 +170,7 @@ def bench_cpu(n: int) -> None:
             r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             s0 = resource.getrusage(resource.RUSAGE_SELF)
             run_campaign(CampaignConfig(families=["static"], runs=n, seed=1, out=Path(d),
+                                        preset=PRESET,
                                         workers=workers, progress=False, figures=False))
             r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
             s1 = resource.getrusage(resource.RUSAGE_SELF)

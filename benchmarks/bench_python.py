@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 import safetrack
-from safetrack.scenarios import Scenario, paper_scenario
+from safetrack.scenarios import DEFAULT_PRESET, Scenario, get_scenario
 
 
 def machine() -> str:
@@ -83,9 +83,11 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--calls", type=int, default=200_000, help="Controller.step calls (a)")
     ap.add_argument("--runs", type=int, default=5, help="simulate() runs per figure (b)")
+    ap.add_argument("--preset", default=DEFAULT_PRESET,
+                    help=f"preset of the paper scenario (default: {DEFAULT_PRESET})")
     args = ap.parse_args(argv)
-    sc = paper_scenario()
-    print(f"machine: {machine()}")
+    sc = get_scenario("paper", preset=args.preset)
+    print(f"machine: {machine()}; paper scenario, preset {args.preset}")
 
     s = bench_step(sc, args.calls)
     print(f"(a) Controller.step from Python, 3 obstacles, {int(s['calls'])} calls in batches of "

@@ -635,16 +635,28 @@ class Controller {
     }
   }
 
+  //! What the measurement-robust margin of every obstacle shares (docs/safe_law.md#robust-cbf):
+  //! the hold t_d + dt [s], the surge bound u_lim [m/s] (u_max, or the last |u| without one) and
+  //! eps_phi = k sigma_phi + (t_d + dt) w_lim [rad].
+  struct MarginInputs {
+    double hold, u_lim, eps_phi;
+  };
+  MarginInputs margin_inputs() const noexcept {
+    const ControllerParams& P = params_;
+    const double hold = P.sensing_delay + dt_hold_;
+    const double u_lim = std::isfinite(P.u_max) ? P.u_max : std::abs(u_prev_);
+    const double w_lim = std::isfinite(P.w_max) ? P.w_max : std::abs(w_prev_);
+    return {hold, u_lim, kNoiseSigmas * P.heading_noise + hold * w_lim};
+  }
+
   //! Safe law: the asymmetric CBF row of every obstacle with the measurement-robust margin
   //! (docs/safe_law.md#robust-cbf), in (u, w); d.h is the robust h~.
   void joint_rows(const Pose& pose, Span<Obstacle> obstacles) noexcept {
     Diagnostics& d = diag_;
     const ControllerParams& P = params_;
     const double cphi = std::cos(pose.phi), sphi = std::sin(pose.phi);
-    const double hold = P.sensing_delay + dt_hold_;
-    const double u_lim = std::isfinite(P.u_max) ? P.u_max : std::abs(u_prev_);
-    const double w_lim = std::isfinite(P.w_max) ? P.w_max : std::abs(w_prev_);
-    const double eps_phi = kNoiseSigmas * P.heading_noise + hold * w_lim;
+    const MarginInputs mi = margin_inputs();
+    const double hold = mi.hold, u_lim = mi.u_lim, eps_phi = mi.eps_phi;
     for (std::size_t k = 0; k < obstacles.size; ++k) {
       const Obstacle& o = obstacles[k];
       const double r = o.safe_radius();
@@ -702,10 +714,8 @@ class Controller {
     const ControllerParams& P = params_;
     if (obstacles.size > hw_lambda_.size() || !all_finite(pose)) return;
     const double cphi = std::cos(pose.phi), sphi = std::sin(pose.phi);
-    const double hold = P.sensing_delay + dt_hold_;
-    const double u_lim = std::isfinite(P.u_max) ? P.u_max : std::abs(u_prev_);
-    const double w_lim = std::isfinite(P.w_max) ? P.w_max : std::abs(w_prev_);
-    const double eps_phi = kNoiseSigmas * P.heading_noise + hold * w_lim;
+    const MarginInputs mi = margin_inputs();
+    const double hold = mi.hold, u_lim = mi.u_lim, eps_phi = mi.eps_phi;
     for (std::size_t k = 0; k < obstacles.size; ++k) {
       const Obstacle& o = obstacles[k];
       // Static obstacles only: (0, 0) keeps the scaled row feasible; a moving one needs the

@@ -316,7 +316,8 @@ class Controller {
     w_prev_ = diag_.w;
     phi_d_last_ = diag_.phi_d;  // held value while e1 < e1_min
     e2_last_ = diag_.err[1].e;  // the lifted e2 of the safe law
-    if (params_.method == Method::safe && dt > 0.0 && std::isfinite(dt)) {
+    const bool timed = dt > 0.0 && std::isfinite(dt);
+    if (params_.method == Method::safe && timed) {
       for (std::size_t k = 0; k < diag_.n_obstacles; ++k) {  // lambda' of the last evaluate()
         double& lam = hw_lambda_[k];
         if (!(lam < 1.0)) continue;
@@ -324,7 +325,7 @@ class Controller {
         if (1.0 - lam < 1e-9) lam = 1.0;
       }
     }
-    if (params_.method != Method::inflexible && dt > 0.0 && std::isfinite(dt)) {
+    if (params_.method != Method::inflexible && timed) {
       const double kappa[2] = {params_.kappa_1, params_.kappa_2};
       for (int i = 0; i < 2; ++i) {
         const ErrorSignals& s = diag_.err[i];
@@ -463,9 +464,10 @@ class Controller {
     Diagnostics& d = diag_;
     const ControllerParams& P = params_;
     const ErrorSignals& s1 = d.err[0];
+    const double v_r = reference_radial_speed(ang.cos_phi_d, ang.sin_phi_d, ref.velocity);
     d.a_surge = guidance_feedback(P.l_1, P.kappa_1, s1.transform, s1.inflexible, s1.eta_r,
                                   s1.eta_l, s1.tau_r, s1.tau_l) +
-                reference_radial_speed(ang.cos_phi_d, ang.sin_phi_d, ref.velocity);
+                v_r;
     // Safe law: track zeta_ref instead of 0, L1 zeta -> L1 (zeta - zeta_ref) in A (not in the
     // recovery form; zeta_ref = 0 for the other methods).
     if (!s1.transform.saturated)
@@ -477,11 +479,11 @@ class Controller {
     if (u.singular && P.method != Method::safe) st |= status::e2_singular;
     d.u_star = u.u_star;
     if (P.method == Method::safe && dt_hold_ > 0.0 && ang.cos_e2 > 0.0) {
-      // Sampled time (docs/safe_law.md, 3.12): held for dt, the command may not close e1 below e1_n / 2 within the
-      // step, e1 + dt (v_r - u cos e2) >= e1_n / 2 (v_r the reference's radial speed); the
-      // mismatch with A is absorbed like any other (sigma_1).
-      const double v_r = reference_radial_speed(ang.cos_phi_d, ang.sin_phi_d, ref.velocity);
-      const double cap = std::max(0.0, (v_r + (te.e1 - 0.5 * e1_nominal_) / dt_hold_) / ang.cos_e2);
+      // Sampled time (docs/safe_law.md, 3.12): held for dt, the command may not close e1 below
+      // e1_n / 2 within the step, e1 + dt (v_r - u cos e2) >= e1_n / 2 (v_r the reference's
+      // radial speed); the mismatch with A is absorbed like any other (sigma_1).
+      const double cap =
+          std::max(0.0, (v_r + (te.e1 - 0.5 * e1_nominal_) / dt_hold_) / ang.cos_e2);
       d.u_star = std::min(d.u_star, cap);
     }
     d.u = d.u_star;
@@ -554,6 +556,15 @@ class Controller {
   //! quarter turn of hysteresis past pi, so that a heading near the back cannot switch to and fro.
   static constexpr double kRewind = 1.25 * kPi;
 
+  //! The auxiliary states (eta_r, eta_l >= 0) that put error e at the centre of the band of the
+  //! inflexible bounds b widened by them, (ebar_r - ebar_l) / 2 = e (reset, 3.4; rewind, 3.11).
+  static void centring_eta(const InflexibleBounds& b, double e, double& eta_r,
+                           double& eta_l) noexcept {
+    const double twice_centre = b.e_r - b.e_l;  // upper + lower bound
+    eta_r = std::max(0.0, 2.0 * e - twice_centre);
+    eta_l = std::max(0.0, twice_centre - 2.0 * e);
+  }
+
   //! Safe law (docs/safe_law.md, 3.11): the lifted e2 has wound past kRewind (an avoidance turned
   //! the robot more than a half turn away from phi_d), so the law would unwind it the long way,
   //! against the obstacle it just turned from. Take e2 on its branch within (-0.75 pi, 0.75 pi)
@@ -561,10 +572,7 @@ class Controller {
   //! centre of its flexible band, eta_2r, eta_2l >= 0.
   void rewind_e2() noexcept {
     const double e = e2_last_ - std::copysign(2.0 * kPi, e2_last_);
-    const InflexibleBounds& b = diag_.err[1].inflexible;
-    const double twice_centre = b.e_r - b.e_l;  // upper + lower bound
-    eta_[2] = std::max(0.0, 2.0 * e - twice_centre);
-    eta_[3] = std::max(0.0, twice_centre - 2.0 * e);
+    centring_eta(diag_.err[1].inflexible, e, eta_[2], eta_[3]);
     e2_last_ = e;
     ++rewinds_;
   }
@@ -628,9 +636,7 @@ class Controller {
       if (std::isfinite(v[i])) p.mu = std::min(p.mu, kFollow * v[i] / span);
       if (centred < floor) {
         const InflexibleBounds b = inflexible_bounds(p, s, 0.0);
-        const double twice_centre = b.e_r - b.e_l;  // upper + lower
-        eta0[2 * i + 1] = std::max(0.0, twice_centre - 2.0 * e[i]);
-        eta0[2 * i] = std::max(0.0, 2.0 * e[i] - twice_centre);
+        centring_eta(b, e[i], eta0[2 * i], eta0[2 * i + 1]);
       }
     }
   }

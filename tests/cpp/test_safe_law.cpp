@@ -314,8 +314,8 @@ struct LoopStats {
   double min_clearance = kInf, min_h = kInf;
 };
 
-// One closed-loop run of the safe law with every claim asserted at every step.
-void check_run(const ControllerParams& P, const Trajectory& ref, const std::vector<Obstacle>& obs, const Pose& start,
+// One closed-loop run of the safe law with every claim asserted at every step; returns the run.
+SimulationResult check_run(const ControllerParams& P, const Trajectory& ref, const std::vector<Obstacle>& obs, const Pose& start,
                double dt, double t_final, LoopStats& st, int& fails) {
   SimulationOptions opt;
   opt.dt = dt;
@@ -348,6 +348,7 @@ void check_run(const ControllerParams& P, const Trajectory& ref, const std::vect
       ST_LOOP_CHECK(fails, h >= 0.0, "h = " << h << " < 0 at t=" << r.t[k] << " obstacle " << j);
     }
   }
+  return r;
 }
 
 // Obstacles that block a sinusoid reference: each centre within 0.3-0.95 safe radii of the
@@ -472,12 +473,8 @@ TEST_CASE("safe law: after avoiding a moving obstacle the robot turns back the s
   const Pose start{-4.6126529181514035, 11.948238380646579, -0.2033622362243731};
   LoopStats st;
   int fails = 0;
-  check_run(P, ref, obs, start, 0.001, 120.0, st, fails);
+  const SimulationResult r = check_run(P, ref, obs, start, 0.001, 120.0, st, fails);
   CHECK(fails == 0);
-  SimulationOptions opt;
-  opt.dt = 0.001;
-  opt.t_final = 120.0;
-  const SimulationResult r = simulate(P, ref, obs, start, opt);
   REQUIRE(r.rows() > 0);
   double worst_late = 0.0;
   for (std::size_t k = 0; k < r.rows(); ++k)
@@ -692,12 +689,8 @@ TEST_CASE("safe law: sampled at 10 ms, a fast catch-up does not run over the ref
   const Pose start{8.441819796947483, 13.729818853116125, -2.836748659896811};
   LoopStats st;
   int fails = 0;
-  check_run(P, ref, obs, start, 0.01, 150.0, st, fails);
+  const SimulationResult r = check_run(P, ref, obs, start, 0.01, 150.0, st, fails);
   CHECK(fails == 0);
-  SimulationOptions opt;
-  opt.dt = 0.01;
-  opt.t_final = 150.0;
-  const SimulationResult r = simulate(P, ref, obs, start, opt);
   double min_late = kInf;
   for (std::size_t k = 0; k < r.rows(); ++k)
     if (r.t[k] >= 100.0 && r.t[k] <= 115.0) min_late = std::min(min_late, r.e1[k]);

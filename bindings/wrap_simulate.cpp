@@ -63,6 +63,58 @@ std::vector<T> from_array(const py::handle& h, std::size_t expected, const char*
   return std::vector<T>(a.data(), a.data() + a.size());
 }
 
+//! RunMetrics as the dict _core.run_metrics returns (and SimulationResult.run_metrics).
+py::dict metrics_dict(const safetrack::RunMetrics& x) {
+  py::dict d;
+  d["min_distance"] = x.min_distance;
+  d["first_unsafe"] = x.first_unsafe;
+  d["first_collision"] = x.first_collision;
+  d["e1_margin"] = x.e1_margin;
+  d["e2_margin"] = x.e2_margin;
+  d["e1_margin_measured"] = x.e1_margin_measured;
+  d["e2_margin_measured"] = x.e2_margin_measured;
+  d["first_funnel_exit"] = x.first_funnel_exit;
+  d["funnel_exit_measured"] = x.funnel_exit_measured;
+  d["infeasible_steps"] = x.infeasible_steps;
+  d["filter_active_steps"] = x.filter_active_steps;
+  d["first_infeasible"] = x.first_infeasible;
+  d["u_abs_max"] = x.u_abs_max;
+  d["w_abs_max"] = x.w_abs_max;
+  d["wheel_speed_max"] = x.wheel_speed_max;
+  d["first_limits"] = x.first_limits;
+  d["mean_e1"] = x.mean_e1;
+  d["peak_e1"] = x.peak_e1;
+  d["lag_time"] = x.lag_time;
+  d["final_e1"] = x.final_e1;
+  return d;
+}
+
+//! The inverse of metrics_dict (pickling).
+safetrack::RunMetrics metrics_from_dict(const py::dict& d) {
+  safetrack::RunMetrics x;
+  x.min_distance = d["min_distance"].cast<std::vector<double>>();
+  x.first_unsafe = d["first_unsafe"].cast<std::vector<double>>();
+  x.first_collision = d["first_collision"].cast<std::vector<double>>();
+  x.e1_margin = d["e1_margin"].cast<double>();
+  x.e2_margin = d["e2_margin"].cast<double>();
+  x.e1_margin_measured = d["e1_margin_measured"].cast<double>();
+  x.e2_margin_measured = d["e2_margin_measured"].cast<double>();
+  x.first_funnel_exit = d["first_funnel_exit"].cast<double>();
+  x.funnel_exit_measured = d["funnel_exit_measured"].cast<bool>();
+  x.infeasible_steps = d["infeasible_steps"].cast<std::size_t>();
+  x.filter_active_steps = d["filter_active_steps"].cast<std::size_t>();
+  x.first_infeasible = d["first_infeasible"].cast<double>();
+  x.u_abs_max = d["u_abs_max"].cast<double>();
+  x.w_abs_max = d["w_abs_max"].cast<double>();
+  x.wheel_speed_max = d["wheel_speed_max"].cast<double>();
+  x.first_limits = d["first_limits"].cast<double>();
+  x.mean_e1 = d["mean_e1"].cast<double>();
+  x.peak_e1 = d["peak_e1"].cast<double>();
+  x.lag_time = d["lag_time"].cast<double>();
+  x.final_e1 = d["final_e1"].cast<double>();
+  return x;
+}
+
 py::dict get_state(const py::object& self) {
   const auto& r = self.cast<const SimulationResult&>();
   py::dict d;
@@ -77,6 +129,7 @@ py::dict get_state(const py::object& self) {
   d["final_pose"] = py::cast(r.final_pose);
   d["reset_report"] = r.reset_report;
   d["steps"] = r.steps;
+  d["run_metrics"] = r.run_metrics ? py::object(metrics_dict(*r.run_metrics)) : py::none();
   return d;
 }
 
@@ -100,6 +153,8 @@ SimulationResult set_state(const py::dict& d) {
   r.final_pose = d["final_pose"].cast<safetrack::Pose>();
   r.reset_report = d["reset_report"].cast<safetrack::ResetReport>();
   r.steps = d["steps"].cast<std::size_t>();
+  if (d.contains("run_metrics") && !d["run_metrics"].is_none())
+    r.run_metrics = metrics_from_dict(d["run_metrics"].cast<py::dict>());
   return r;
 }
 
@@ -146,6 +201,43 @@ void wrap_simulate(py::module_& m) {
   sm.def("measure", &SensorModel::measure, py::arg("true_pose"),
          "The pose the controller sees at this step, ndarray (3,).");
   sm.def("restart", &SensorModel::restart, "Back to step 0 (the same measurements again).");
+
+  using safetrack::RunMetricsOptions;
+  py::class_<RunMetricsOptions> mo(
+      m, "RunMetricsOptions",
+      "What simulate(run_metrics=...) reduces at every step (run_metrics.hpp): the command "
+      "limits, the transient left out of the tracking, the lag threshold and the wheels.");
+  mo.def(py::init([](double u_max, double w_max, double limit_rtol, double transient,
+                     double lag_e1, double wheel_arm, double wheel_radius,
+                     double max_wheel_speed) {
+           RunMetricsOptions o{u_max, w_max, limit_rtol, transient, lag_e1,
+                               wheel_arm, wheel_radius, max_wheel_speed};
+           safetrack::validate(o);
+           return o;
+         }),
+         py::kw_only(), py::arg("u_max") = std::numeric_limits<double>::infinity(),
+         py::arg("w_max") = std::numeric_limits<double>::infinity(),
+         py::arg("limit_rtol") = 1e-9, py::arg("transient") = 20.0, py::arg("lag_e1") = 1.0,
+         py::arg("wheel_arm") = 0.0, py::arg("wheel_radius") = 0.0,
+         py::arg("max_wheel_speed") = std::numeric_limits<double>::infinity(),
+         "Create and validate (ValueError naming the field, its value and the allowed range).");
+  def_value_type(
+      mo, "RunMetricsOptions",
+      field("u_max", &RunMetricsOptions::u_max, "surge limit [m/s], > 0"),
+      field("w_max", &RunMetricsOptions::w_max, "turn-rate limit [rad/s], > 0"),
+      field("limit_rtol", &RunMetricsOptions::limit_rtol,
+            "relative tolerance of the limit checks, >= 0"),
+      field("transient", &RunMetricsOptions::transient,
+            "rows with t < transient are left out of the tracking [s]"),
+      field("lag_e1", &RunMetricsOptions::lag_e1,
+            "e1 above this with the filter inactive counts as lag [m]"),
+      field("wheel_arm", &RunMetricsOptions::wheel_arm,
+            "lx + ly (mecanum) or track / 2 (differential) [m], >= 0"),
+      field("wheel_radius", &RunMetricsOptions::wheel_radius, "[m], >= 0; 0: no wheels"),
+      field("max_wheel_speed", &RunMetricsOptions::max_wheel_speed, "[rad/s], > 0"));
+  mo.def(
+      "validate", [](const RunMetricsOptions& o) { safetrack::validate(o); },
+      "ValueError naming the field, its value and the allowed range.");
 
   py::class_<SimulationResult> sr(
       m, "SimulationResult",
@@ -198,6 +290,15 @@ void wrap_simulate(py::module_& m) {
   sr.def_readonly("reset_report", &SimulationResult::reset_report,
                   "what Controller.reset() found at t0");
   sr.def_property_readonly("rows", &SimulationResult::rows, "number of recorded rows");
+  sr.def_property_readonly(
+      "run_metrics",
+      [](const SimulationResult& r) -> py::object {
+        if (!r.run_metrics) return py::none();
+        return metrics_dict(*r.run_metrics);
+      },
+      "The metrics reduced at every step when simulate() was given run_metrics= (the dict "
+      "_core.run_metrics returns for the same run recorded at every step, bit for bit, "
+      "whatever record_every was), else None.");
   sr.def("__len__", &SimulationResult::rows, "Number of recorded rows.");
   sr.def(
       "as_dict",
@@ -272,7 +373,8 @@ void wrap_simulate(py::module_& m) {
          const ObstaclesArg<true>& obstacles_in, const ArrayLike& initial_pose, double t_final,
          double dt, double t0, const std::variant<Integrator, std::string>& integrator,
          int substeps, std::size_t record_every, std::optional<std::uint32_t> stop_on,
-         std::optional<SensorParams> sensing) {
+         std::optional<SensorParams> sensing,
+         std::optional<safetrack::RunMetricsOptions> run_metrics) {
         constexpr const char* fn = "simulate()";
         const safetrack::Pose pose = as_pose(initial_pose, fn, "initial_pose");
         const ObstaclesIn obstacles = as_obstacles(obstacles_in, fn, "obstacles");
@@ -285,6 +387,7 @@ void wrap_simulate(py::module_& m) {
         opt.record_every = record_every;
         if (stop_on) opt.stop_on = *stop_on;
         opt.sensing = sensing;
+        opt.run_metrics = run_metrics;
         // Copies taken with the GIL held; the C++ run releases it.
         const safetrack::ControllerParams p = params;
         const safetrack::Trajectory ref = as_trajectory(reference, fn, "reference");  // a copy
@@ -301,13 +404,17 @@ void wrap_simulate(py::module_& m) {
       py::arg("t0") = defaults.t0, py::arg("integrator") = defaults.integrator,
       py::arg("substeps") = defaults.substeps, py::arg("record_every") = defaults.record_every,
       py::arg("stop_on") = py::none(), py::arg("sensing") = py::none(),
+      py::arg("run_metrics") = py::none(),
       "Closed-loop simulation: the Controller as a zero-order hold at dt [s], the unicycle (1) "
       "integrated over each hold (Integrator.rk4 or .exact, `substeps` steps), "
       "constant-velocity obstacles (position is the centre at t = 0), every signal recorded "
       "every `record_every` steps. Stops at the first step whose status has a bit of stop_on "
       "(None: zero_command | bound_violation | e2_singular | e1_floor; 0: never). `sensing` "
       "(a SensorParams) makes the controller see measured poses; x, y, phi, e1, e2 stay the "
-      "true ones and x_measured ... e2_measured record what it saw. ValueError "
+      "true ones and x_measured ... e2_measured record what it saw. `run_metrics` (a "
+      "RunMetricsOptions) reduces the run's metrics at every step into result.run_metrics, "
+      "whatever record_every is (a campaign measures its runs without recording them). "
+      "ValueError "
       "for invalid parameters, options, obstacles or an initial state outside the funnels. The "
       "GIL is released during the run.");
 
@@ -325,33 +432,13 @@ void wrap_simulate(py::module_& m) {
         o.wheel_arm = wheel_arm;
         o.wheel_radius = wheel_radius;
         o.max_wheel_speed = max_wheel_speed;
+        safetrack::validate(o);
         safetrack::RunMetrics x;
         {
           py::gil_scoped_release nogil;
           x = safetrack::run_metrics(r, obstacles.v, o);
         }
-        py::dict d;
-        d["min_distance"] = x.min_distance;
-        d["first_unsafe"] = x.first_unsafe;
-        d["first_collision"] = x.first_collision;
-        d["e1_margin"] = x.e1_margin;
-        d["e2_margin"] = x.e2_margin;
-        d["e1_margin_measured"] = x.e1_margin_measured;
-        d["e2_margin_measured"] = x.e2_margin_measured;
-        d["first_funnel_exit"] = x.first_funnel_exit;
-        d["funnel_exit_measured"] = x.funnel_exit_measured;
-        d["infeasible_steps"] = x.infeasible_steps;
-        d["filter_active_steps"] = x.filter_active_steps;
-        d["first_infeasible"] = x.first_infeasible;
-        d["u_abs_max"] = x.u_abs_max;
-        d["w_abs_max"] = x.w_abs_max;
-        d["wheel_speed_max"] = x.wheel_speed_max;
-        d["first_limits"] = x.first_limits;
-        d["mean_e1"] = x.mean_e1;
-        d["peak_e1"] = x.peak_e1;
-        d["lag_time"] = x.lag_time;
-        d["final_e1"] = x.final_e1;
-        return d;
+        return metrics_dict(x);
       },
       py::arg("result"), py::arg("obstacles"), py::kw_only(),
       py::arg("u_max") = std::numeric_limits<double>::infinity(),

@@ -1,7 +1,8 @@
 #pragma once
 //! \file run_metrics.hpp
-//! Per-run safety, funnel, command and tracking figures recomputed from a run's recorded time
-//! series (SimulationResult), in one pass over the rows: the numeric kernel of the campaign
+//! Per-run safety, funnel, command and tracking figures reduced from a run's rows in one pass:
+//! from a recorded time series (run_metrics(SimulationResult)) or during the run itself
+//! (SimulationOptions::run_metrics, no record needed; bit-identical): the numeric kernel of the campaign
 //! metrics (python/safetrack/campaign/metrics.py assembles them into a run's row; the
 //! definitions are in docs/campaigns.md, "Metrics"). Not real-time code: it allocates the
 //! per-obstacle vectors.
@@ -17,8 +18,9 @@
 #include <vector>
 
 #include "safetrack/obstacle.hpp"
-#include "safetrack/simulator.hpp"
+#include "safetrack/params.hpp"
 #include "safetrack/status.hpp"
+#include "safetrack/types.hpp"
 
 namespace safetrack {
 
@@ -82,92 +84,174 @@ inline double min_keep_nan(double acc, double v) {
 
 }  // namespace detail
 
-//! The metrics of `r` (recorded at every step) for the obstacles it was simulated with.
-inline RunMetrics run_metrics(const SimulationResult& r, const std::vector<Obstacle>& obstacles,
-                              const RunMetricsOptions& o = {}) {
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  const std::size_t n = r.rows(), m = obstacles.size();
-  RunMetrics out;
-  out.min_distance.assign(m, nan);
-  out.first_unsafe.assign(m, nan);
-  out.first_collision.assign(m, nan);
-  std::vector<double> min_d2(m, std::numeric_limits<double>::infinity());
-  double q1 = nan, q2 = nan, q1m = nan, q2m = nan;
-  const double inf = std::numeric_limits<double>::infinity();
-  double u_abs = -inf, w_abs = -inf, wheel = -inf, peak = -inf;
-  const bool wheels = o.wheel_radius > 0.0;
-  const double u_lim = o.u_max * (1.0 + o.limit_rtol), w_lim = o.w_max * (1.0 + o.limit_rtol);
-  const double wheel_lim = o.max_wheel_speed * (1.0 + o.limit_rtol);
-  double sum_e1 = 0.0;
-  std::size_t n_after = 0, n_lag = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double t = r.t[i];
-    for (std::size_t k = 0; k < m; ++k) {
-      const Vec2 c = obstacles[k].position_at(t);
-      const double dx = r.x[i] - c.x(), dy = r.y[i] - c.y();
-      const double d2 = dx * dx + dy * dy;
-      min_d2[k] = detail::min_keep_nan(min_d2[k], d2);
-      const double safe = obstacles[k].radius + obstacles[k].margin;
-      if (std::isnan(out.first_unsafe[k]) && d2 < safe * safe) out.first_unsafe[k] = t;
-      const double rad = obstacles[k].radius;
-      if (std::isnan(out.first_collision[k]) && d2 < rad * rad) out.first_collision[k] = t;
-    }
-    const double a1 = detail::abs_q(r.e1[i], r.e1_lower[i], r.e1_upper[i]);
-    const double a2 = detail::abs_q(r.e2[i], r.e2_lower[i], r.e2_upper[i]);
-    const double a1m = detail::abs_q(r.e1_measured[i], r.e1_lower[i], r.e1_upper[i]);
-    const double a2m = detail::abs_q(r.e2_measured[i], r.e2_lower[i], r.e2_upper[i]);
-    q1 = detail::max_skip_nan(q1, a1);
-    q2 = detail::max_skip_nan(q2, a2);
-    q1m = detail::max_skip_nan(q1m, a1m);
-    q2m = detail::max_skip_nan(q2m, a2m);
-    if (std::isnan(out.first_funnel_exit) && (a1 >= 1.0 || a2 >= 1.0)) out.first_funnel_exit = t;
-    if (a1m >= 1.0 || a2m >= 1.0) out.funnel_exit_measured = true;
+//! One step of a run as the metrics see it: the values of the step record's columns of the
+//! same names (simulator.hpp, SAFETRACK_STEP_COLUMNS), e1/e2 the true errors.
+struct MetricsRow {
+  double t = 0.0;                    //!< [s]
+  double x = 0.0, y = 0.0;           //!< true position [m]
+  double e1 = 0.0, e2 = 0.0;         //!< true errors [m], [rad]
+  double e1_lower = 0.0, e1_upper = 0.0;  //!< flexible e1 band, eq. (4) [m]
+  double e2_lower = 0.0, e2_upper = 0.0;  //!< flexible e2 band, eq. (4) [rad]
+  double e1_measured = 0.0, e2_measured = 0.0;  //!< the errors the controller saw
+  std::uint32_t status = 0;          //!< status bits of the step
+  double u = 0.0, w = 0.0;           //!< applied command [m/s], [rad/s]
+};
 
-    const std::uint32_t s = r.status[i];
+//! std::invalid_argument naming the field, its value and the allowed range.
+inline void validate(const RunMetricsOptions& o) {
+  detail::require(o.u_max > 0.0, "u_max", o.u_max, "(0, inf]");
+  detail::require(o.w_max > 0.0, "w_max", o.w_max, "(0, inf]");
+  detail::require(std::isfinite(o.limit_rtol) && o.limit_rtol >= 0.0, "limit_rtol",
+                  o.limit_rtol, "[0, inf)");
+  detail::require(std::isfinite(o.transient), "transient", o.transient, "(-inf, inf)");
+  detail::require(std::isfinite(o.lag_e1), "lag_e1", o.lag_e1, "(-inf, inf)");
+  detail::require(std::isfinite(o.wheel_arm) && o.wheel_arm >= 0.0, "wheel_arm", o.wheel_arm,
+                  "[0, inf)");
+  detail::require(std::isfinite(o.wheel_radius) && o.wheel_radius >= 0.0, "wheel_radius",
+                  o.wheel_radius, "[0, inf)");
+  detail::require(o.max_wheel_speed > 0.0, "max_wheel_speed", o.max_wheel_speed, "(0, inf]");
+}
+
+//! The metrics reduced one row at a time, so that simulate() can measure a run without
+//! recording it (SimulationOptions::run_metrics). Feeding it every row of a record gives
+//! run_metrics() of that record bit for bit (the same operations in the same order).
+//! Allocates at construction only.
+class RunMetricsAccumulator {
+ public:
+  RunMetricsAccumulator(const std::vector<Obstacle>& obstacles, const RunMetricsOptions& o)
+      : obstacles_(obstacles), o_(o) {
+    const std::size_t m = obstacles_.size();
+    out_.min_distance.assign(m, kNaN);
+    out_.first_unsafe.assign(m, kNaN);
+    out_.first_collision.assign(m, kNaN);
+    min_d2_.assign(m, kInf);
+    wheels_ = o.wheel_radius > 0.0;
+    u_lim_ = o.u_max * (1.0 + o.limit_rtol);
+    w_lim_ = o.w_max * (1.0 + o.limit_rtol);
+    wheel_lim_ = o.max_wheel_speed * (1.0 + o.limit_rtol);
+  }
+
+  void add(const MetricsRow& r) {
+    const double t = r.t;
+    if (n_ == 0) t_first_ = t;
+    if (n_ == 1) t_second_ = t;
+    ++n_;
+    for (std::size_t k = 0; k < obstacles_.size(); ++k) {
+      const Vec2 c = obstacles_[k].position_at(t);
+      const double dx = r.x - c.x(), dy = r.y - c.y();
+      const double d2 = dx * dx + dy * dy;
+      min_d2_[k] = detail::min_keep_nan(min_d2_[k], d2);
+      const double safe = obstacles_[k].radius + obstacles_[k].margin;
+      if (std::isnan(out_.first_unsafe[k]) && d2 < safe * safe) out_.first_unsafe[k] = t;
+      const double rad = obstacles_[k].radius;
+      if (std::isnan(out_.first_collision[k]) && d2 < rad * rad) out_.first_collision[k] = t;
+    }
+    const double a1 = detail::abs_q(r.e1, r.e1_lower, r.e1_upper);
+    const double a2 = detail::abs_q(r.e2, r.e2_lower, r.e2_upper);
+    const double a1m = detail::abs_q(r.e1_measured, r.e1_lower, r.e1_upper);
+    const double a2m = detail::abs_q(r.e2_measured, r.e2_lower, r.e2_upper);
+    q1_ = detail::max_skip_nan(q1_, a1);
+    q2_ = detail::max_skip_nan(q2_, a2);
+    q1m_ = detail::max_skip_nan(q1m_, a1m);
+    q2m_ = detail::max_skip_nan(q2m_, a2m);
+    if (std::isnan(out_.first_funnel_exit) && (a1 >= 1.0 || a2 >= 1.0)) out_.first_funnel_exit = t;
+    if (a1m >= 1.0 || a2m >= 1.0) out_.funnel_exit_measured = true;
+
+    const std::uint32_t s = r.status;
     if (s & status::filter_infeasible) {
-      if (out.infeasible_steps++ == 0) out.first_infeasible = t;
+      if (out_.infeasible_steps++ == 0) out_.first_infeasible = t;
     }
     const bool active = (s & status::filter_active) != 0;
-    out.filter_active_steps += active;
+    out_.filter_active_steps += active;
 
-    const double u = r.u[i], w = r.w[i];
-    const double au = std::abs(u), aw = std::abs(w);
-    u_abs = detail::max_keep_nan(u_abs, au);
-    w_abs = detail::max_keep_nan(w_abs, aw);
-    bool over = au > u_lim || aw > w_lim || !std::isfinite(u) || !std::isfinite(w);
-    if (wheels) {
-      const double ws = (au + o.wheel_arm * aw) / o.wheel_radius;
-      wheel = detail::max_keep_nan(wheel, ws);
-      over = over || ws > wheel_lim;
+    const double au = std::abs(r.u), aw = std::abs(r.w);
+    u_abs_ = detail::max_keep_nan(u_abs_, au);
+    w_abs_ = detail::max_keep_nan(w_abs_, aw);
+    bool over = au > u_lim_ || aw > w_lim_ || !std::isfinite(r.u) || !std::isfinite(r.w);
+    if (wheels_) {
+      const double ws = (au + o_.wheel_arm * aw) / o_.wheel_radius;
+      wheel_ = detail::max_keep_nan(wheel_, ws);
+      over = over || ws > wheel_lim_;
     }
-    if (over && std::isnan(out.first_limits)) out.first_limits = t;
+    if (over && std::isnan(out_.first_limits)) out_.first_limits = t;
 
-    if (t >= o.transient) {
-      const double e1 = r.e1[i];
-      sum_e1 += std::abs(e1);
-      peak = detail::max_keep_nan(peak, e1);
-      ++n_after;
-      n_lag += (e1 > o.lag_e1 && !active);
+    if (t >= o_.transient) {
+      sum_e1_ += std::abs(r.e1);
+      peak_ = detail::max_keep_nan(peak_, r.e1);
+      ++n_after_;
+      n_lag_ += (r.e1 > o_.lag_e1 && !active);
     }
+    last_e1_ = r.e1;
   }
-  for (std::size_t k = 0; k < m && n > 0; ++k) out.min_distance[k] = std::sqrt(min_d2[k]);
-  out.e1_margin = 1.0 - q1;
-  out.e2_margin = 1.0 - q2;
-  out.e1_margin_measured = 1.0 - q1m;
-  out.e2_margin_measured = 1.0 - q2m;
-  if (n > 0) {
-    out.u_abs_max = u_abs;
-    out.w_abs_max = w_abs;
-    if (wheels) out.wheel_speed_max = wheel;
+
+  std::size_t rows() const { return n_; }
+
+  //! The metrics of the rows added so far.
+  RunMetrics result() const {
+    RunMetrics out = out_;
+    const std::size_t n = n_;
+    for (std::size_t k = 0; k < obstacles_.size() && n > 0; ++k)
+      out.min_distance[k] = std::sqrt(min_d2_[k]);
+    out.e1_margin = 1.0 - q1_;
+    out.e2_margin = 1.0 - q2_;
+    out.e1_margin_measured = 1.0 - q1m_;
+    out.e2_margin_measured = 1.0 - q2m_;
+    if (n > 0) {
+      out.u_abs_max = u_abs_;
+      out.w_abs_max = w_abs_;
+      if (wheels_) out.wheel_speed_max = wheel_;
+    }
+    if (n_after_ > 0) {
+      out.mean_e1 = sum_e1_ / static_cast<double>(n_after_);
+      out.peak_e1 = peak_;
+      const double dt = n > 1 ? t_second_ - t_first_ : 0.0;  // the rows' spacing
+      out.lag_time = static_cast<double>(n_lag_) * dt;
+    }
+    if (n > 0) out.final_e1 = last_e1_;
+    return out;
   }
-  if (n_after > 0) {
-    out.mean_e1 = sum_e1 / static_cast<double>(n_after);
-    out.peak_e1 = peak;
-    const double dt = n > 1 ? r.t[1] - r.t[0] : 0.0;
-    out.lag_time = static_cast<double>(n_lag) * dt;
+
+ private:
+  static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  static constexpr double kInf = std::numeric_limits<double>::infinity();
+  std::vector<Obstacle> obstacles_;
+  RunMetricsOptions o_;
+  RunMetrics out_;
+  std::vector<double> min_d2_;
+  double q1_ = kNaN, q2_ = kNaN, q1m_ = kNaN, q2m_ = kNaN;
+  double u_abs_ = -kInf, w_abs_ = -kInf, wheel_ = -kInf, peak_ = -kInf;
+  bool wheels_ = false;
+  double u_lim_ = kInf, w_lim_ = kInf, wheel_lim_ = kInf;
+  double sum_e1_ = 0.0, t_first_ = 0.0, t_second_ = 0.0, last_e1_ = kNaN;
+  std::size_t n_ = 0, n_after_ = 0, n_lag_ = 0;
+};
+
+//! The metrics of `r` (recorded at every step: a SimulationResult, or any type with its
+//! columns t, x, y, e1, e2, e1_lower, e1_upper, e2_lower, e2_upper, e1_measured, e2_measured,
+//! status, u, w) for the obstacles it was simulated with.
+template <class Record>
+RunMetrics run_metrics(const Record& r, const std::vector<Obstacle>& obstacles,
+                       const RunMetricsOptions& o = {}) {
+  RunMetricsAccumulator acc(obstacles, o);
+  for (std::size_t i = 0; i < r.t.size(); ++i) {
+    MetricsRow row;
+    row.t = r.t[i];
+    row.x = r.x[i];
+    row.y = r.y[i];
+    row.e1 = r.e1[i];
+    row.e2 = r.e2[i];
+    row.e1_lower = r.e1_lower[i];
+    row.e1_upper = r.e1_upper[i];
+    row.e2_lower = r.e2_lower[i];
+    row.e2_upper = r.e2_upper[i];
+    row.e1_measured = r.e1_measured[i];
+    row.e2_measured = r.e2_measured[i];
+    row.status = r.status[i];
+    row.u = r.u[i];
+    row.w = r.w[i];
+    acc.add(row);
   }
-  if (n > 0) out.final_e1 = r.e1[n - 1];
-  return out;
+  return acc.result();
 }
 
 }  // namespace safetrack

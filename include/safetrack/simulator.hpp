@@ -14,6 +14,7 @@
 #include "safetrack/controller.hpp"
 #include "safetrack/enums.hpp"
 #include "safetrack/obstacle.hpp"
+#include "safetrack/run_metrics.hpp"
 #include "safetrack/sensing.hpp"
 #include "safetrack/trajectory.hpp"
 #include "safetrack/unicycle.hpp"
@@ -33,6 +34,10 @@ struct SimulationOptions {
   //! Pose sensor (sensing.hpp): the controller sees its measurements; none (or one without
   //! noise, delay and drops) = the true pose, bit for bit as without a sensor.
   std::optional<SensorParams> sensing;
+  //! Reduce the run's metrics (run_metrics.hpp) at every step, whatever record_every is: a run
+  //! measured without being recorded (SimulationResult::run_metrics; bit-identical to
+  //! run_metrics() of the same run recorded at every step).
+  std::optional<RunMetricsOptions> run_metrics;
 };
 
 // clang-format off
@@ -104,6 +109,8 @@ struct SimulationResult {
   Pose final_pose;                    //!< pose at the end of the run
   ResetReport reset_report;
   std::size_t steps = 0;              //!< control steps taken
+  //! The metrics of every step (SimulationOptions::run_metrics), else none.
+  std::optional<RunMetrics> run_metrics;
 
   std::size_t rows() const { return t.size(); }
 
@@ -160,6 +167,28 @@ inline constexpr ColumnInfo kStepColumns[] = {SAFETRACK_STEP_COLUMNS(SAFETRACK_C
 inline constexpr ColumnInfo kObstacleColumns[] = {SAFETRACK_OBSTACLE_COLUMNS(SAFETRACK_COLUMN_INFO_)};
 #undef SAFETRACK_COLUMN_INFO_
 
+//! The metrics' view of one step: the same values as the record's columns of the same names
+//! (SAFETRACK_STEP_COLUMNS) for the true pose p, the diagnostics d and the true errors `truth`
+//! (null without a sensor).
+inline MetricsRow metrics_row(const Pose& p, const Diagnostics& d, const TrackingErrors* truth) {
+  MetricsRow r;
+  r.t = d.t;
+  r.x = p.x;
+  r.y = p.y;
+  r.e1 = truth ? truth->e1 : d.err[0].e;
+  r.e2 = truth ? truth->e2 : d.err[1].e;
+  r.e1_upper = d.err[0].ebar_r;
+  r.e1_lower = -d.err[0].ebar_l;
+  r.e2_upper = d.err[1].ebar_r;
+  r.e2_lower = -d.err[1].ebar_l;
+  r.e1_measured = d.err[0].e;
+  r.e2_measured = d.err[1].e;
+  r.status = d.status;
+  r.u = d.u;
+  r.w = d.w;
+  return r;
+}
+
 inline void validate(const SimulationOptions& o) {
   detail::require(std::isfinite(o.t0), "t0", o.t0, "(-inf, inf)");
   detail::require(std::isfinite(o.t_final) && o.t_final > o.t0, "t_final", o.t_final,
@@ -169,6 +198,7 @@ inline void validate(const SimulationOptions& o) {
   detail::require(o.record_every >= 1, "record_every", static_cast<double>(o.record_every),
                   "[1, inf)");
   if (o.sensing) validate(*o.sensing);
+  if (o.run_metrics) validate(*o.run_metrics);
   if ((o.t_final - o.t0) / o.dt > 1e9)
     throw std::invalid_argument("(t_final - t0) / dt = " + detail::fmt((o.t_final - o.t0) / o.dt) +
                                 " steps is out of range; allowed: [1, 1e9]");
@@ -207,6 +237,8 @@ inline SimulationResult simulate(const ControllerParams& params, const Trajector
   }
   res.reset_report = ctrl.reset(opt.t0, seen, reference.sample(opt.t0), now);
   res.completed = true;
+  std::optional<RunMetricsAccumulator> metrics;
+  if (opt.run_metrics) metrics.emplace(obstacles, *opt.run_metrics);
   const double h = opt.dt / opt.substeps;
   for (std::size_t k = 0; k < steps; ++k) {
     const double t = opt.t0 + static_cast<double>(k) * opt.dt;
@@ -216,10 +248,12 @@ inline SimulationResult simulate(const ControllerParams& params, const Trajector
     const ReferenceSample ref = reference.sample(t);
     const Command c = ctrl.step(t, sensor ? seen : pose, ref, now, opt.dt);
     const bool stop = (c.status & opt.stop_on) != 0;
-    if (k % opt.record_every == 0 || stop) {
+    const bool recorded = k % opt.record_every == 0 || stop;
+    if (recorded || metrics) {
       const Diagnostics& d = ctrl.diagnostics();
       if (!sensor) {
-        res.record(pose, d);
+        if (recorded) res.record(pose, d);
+        if (metrics) metrics->add(metrics_row(pose, d, nullptr));
       } else {
         // eq. (2) on the true pose (sqrt instead of the controller's hypot: no overflow at
         // simulated distances, and cheaper)
@@ -233,7 +267,8 @@ inline SimulationResult simulate(const ControllerParams& params, const Trajector
         // The safe law's e2 is lifted (may exceed pi): the true e2 on the branch of the one
         // the controller saw, so that both are judged against the same band.
         if (p.method == Method::safe) truth.e2 = d.err[1].e + wrap_angle(truth.e2 - d.err[1].e);
-        res.record(pose, d, seen, &truth);
+        if (recorded) res.record(pose, d, seen, &truth);
+        if (metrics) metrics->add(metrics_row(pose, d, &truth));
       }
     }
     res.steps = k + 1;
@@ -249,6 +284,7 @@ inline SimulationResult simulate(const ControllerParams& params, const Trajector
     }
   }
   res.final_pose = pose;
+  if (metrics) res.run_metrics = metrics->result();
   return res;
 }
 

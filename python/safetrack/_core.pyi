@@ -41,6 +41,7 @@ __all__: list[str] = [
     "Obstacle",
     "PerformanceParams",
     "ResetReport",
+    "RunMetricsOptions",
     "SampledTrajectory",
     "ScenarioError",
     "SensorModel",
@@ -2325,6 +2326,111 @@ class SensorModel:
         the SensorParams
         """
 
+class RunMetricsOptions:
+    """
+    What simulate(run_metrics=...) reduces at every step (run_metrics.hpp): the command limits, the transient left out of the tracking, the lag threshold and the wheels.
+    """
+
+    __hash__: typing.ClassVar[None]  # type: ignore[assignment]
+    def __copy__(self) -> RunMetricsOptions: ...
+    def __deepcopy__(self, memo: dict) -> RunMetricsOptions: ...
+    def __eq__(self, other: typing.Any) -> bool:
+        """
+        Field-wise equality (NotImplemented for other types).
+        """
+    def __getstate__(
+        self,
+    ) -> tuple[
+        typing.Any,
+        typing.Any,
+        typing.Any,
+        typing.Any,
+        typing.Any,
+        typing.Any,
+        typing.Any,
+        typing.Any,
+    ]: ...
+    def __init__(
+        self,
+        *,
+        u_max: typing.SupportsFloat | typing.SupportsIndex = ...,
+        w_max: typing.SupportsFloat | typing.SupportsIndex = ...,
+        limit_rtol: typing.SupportsFloat | typing.SupportsIndex = 1e-09,
+        transient: typing.SupportsFloat | typing.SupportsIndex = 20.0,
+        lag_e1: typing.SupportsFloat | typing.SupportsIndex = 1.0,
+        wheel_arm: typing.SupportsFloat | typing.SupportsIndex = 0.0,
+        wheel_radius: typing.SupportsFloat | typing.SupportsIndex = 0.0,
+        max_wheel_speed: typing.SupportsFloat | typing.SupportsIndex = ...,
+    ) -> None:
+        """
+        Create and validate (ValueError naming the field, its value and the allowed range).
+        """
+    def __repr__(self) -> str:
+        """
+        Readable representation listing every field.
+        """
+    def __setstate__(self, state: tuple) -> None: ...
+    def validate(self) -> None:
+        """
+        ValueError naming the field, its value and the allowed range.
+        """
+    @property
+    def lag_e1(self) -> float:
+        """
+        e1 above this with the filter inactive counts as lag [m]
+        """
+    @lag_e1.setter
+    def lag_e1(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def limit_rtol(self) -> float:
+        """
+        relative tolerance of the limit checks, >= 0
+        """
+    @limit_rtol.setter
+    def limit_rtol(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def max_wheel_speed(self) -> float:
+        """
+        [rad/s], > 0
+        """
+    @max_wheel_speed.setter
+    def max_wheel_speed(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def transient(self) -> float:
+        """
+        rows with t < transient are left out of the tracking [s]
+        """
+    @transient.setter
+    def transient(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def u_max(self) -> float:
+        """
+        surge limit [m/s], > 0
+        """
+    @u_max.setter
+    def u_max(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def w_max(self) -> float:
+        """
+        turn-rate limit [rad/s], > 0
+        """
+    @w_max.setter
+    def w_max(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def wheel_arm(self) -> float:
+        """
+        lx + ly (mecanum) or track / 2 (differential) [m], >= 0
+        """
+    @wheel_arm.setter
+    def wheel_arm(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def wheel_radius(self) -> float:
+        """
+        [m], >= 0; 0: no wheels
+        """
+    @wheel_radius.setter
+    def wheel_radius(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+
 class SimulationResult:
     """
     Recorded signals of simulate(): row k is the state at t[k] and the command held on [t[k], t[k] + dt). Arrays are read-only views of the C++ buffers (no copy); per-obstacle arrays have shape (rows, n_obstacles) and are NaN on zero-command rows.
@@ -2515,6 +2621,11 @@ class SimulationResult:
     def rows(self) -> int:
         """
         number of recorded rows
+        """
+    @property
+    def run_metrics(self) -> typing.Any:
+        """
+        The metrics reduced at every step when simulate() was given run_metrics= (the dict _core.run_metrics returns for the same run recorded at every step, bit for bit, whatever record_every was), else None.
         """
     @property
     def status(self) -> numpy.typing.NDArray[numpy.uint32]:
@@ -3108,9 +3219,10 @@ def simulate(
     record_every: typing.SupportsInt | typing.SupportsIndex = 1,
     stop_on: typing.SupportsInt | typing.SupportsIndex | None = None,
     sensing: SensorParams | None = None,
+    run_metrics: RunMetricsOptions | None = None,
 ) -> SimulationResult:
     """
-    Closed-loop simulation: the Controller as a zero-order hold at dt [s], the unicycle (1) integrated over each hold (Integrator.rk4 or .exact, `substeps` steps), constant-velocity obstacles (position is the centre at t = 0), every signal recorded every `record_every` steps. Stops at the first step whose status has a bit of stop_on (None: zero_command | bound_violation | e2_singular | e1_floor; 0: never). `sensing` (a SensorParams) makes the controller see measured poses; x, y, phi, e1, e2 stay the true ones and x_measured ... e2_measured record what it saw. ValueError for invalid parameters, options, obstacles or an initial state outside the funnels. The GIL is released during the run.
+    Closed-loop simulation: the Controller as a zero-order hold at dt [s], the unicycle (1) integrated over each hold (Integrator.rk4 or .exact, `substeps` steps), constant-velocity obstacles (position is the centre at t = 0), every signal recorded every `record_every` steps. Stops at the first step whose status has a bit of stop_on (None: zero_command | bound_violation | e2_singular | e1_floor; 0: never). `sensing` (a SensorParams) makes the controller see measured poses; x, y, phi, e1, e2 stay the true ones and x_measured ... e2_measured record what it saw. `run_metrics` (a RunMetricsOptions) reduces the run's metrics at every step into result.run_metrics, whatever record_every is (a campaign measures its runs without recording them). ValueError for invalid parameters, options, obstacles or an initial state outside the funnels. The GIL is released during the run.
     """
 
 def tracking_errors(pose: numpy.typing.ArrayLike, p_d: numpy.typing.ArrayLike) -> TrackingErrors:

@@ -153,3 +153,103 @@ TEST_CASE("run metrics: an empty record and a run shorter than the transient") {
   CHECK(std::isnan(s.lag_time));
   CHECK(s.final_e1 == 2.0);
 }
+
+namespace {
+
+//! Every field of two metrics equal bit for bit (NaN equals NaN).
+void require_same(const RunMetrics& a, const RunMetrics& b) {
+  const auto same = [](double x, double y) { return (std::isnan(x) && std::isnan(y)) || x == y; };
+  REQUIRE(a.min_distance.size() == b.min_distance.size());
+  for (std::size_t k = 0; k < a.min_distance.size(); ++k) {
+    REQUIRE(same(a.min_distance[k], b.min_distance[k]));
+    REQUIRE(same(a.first_unsafe[k], b.first_unsafe[k]));
+    REQUIRE(same(a.first_collision[k], b.first_collision[k]));
+  }
+  for (auto [x, y] : {std::pair{a.e1_margin, b.e1_margin}, {a.e2_margin, b.e2_margin},
+                      {a.e1_margin_measured, b.e1_margin_measured},
+                      {a.e2_margin_measured, b.e2_margin_measured},
+                      {a.first_funnel_exit, b.first_funnel_exit},
+                      {a.first_infeasible, b.first_infeasible}, {a.u_abs_max, b.u_abs_max},
+                      {a.w_abs_max, b.w_abs_max}, {a.wheel_speed_max, b.wheel_speed_max},
+                      {a.first_limits, b.first_limits}, {a.mean_e1, b.mean_e1},
+                      {a.peak_e1, b.peak_e1}, {a.lag_time, b.lag_time},
+                      {a.final_e1, b.final_e1}})
+    REQUIRE(same(x, y));
+  REQUIRE(a.funnel_exit_measured == b.funnel_exit_measured);
+  REQUIRE(a.infeasible_steps == b.infeasible_steps);
+  REQUIRE(a.filter_active_steps == b.filter_active_steps);
+}
+
+}  // namespace
+
+TEST_CASE("run metrics during simulate() equal run_metrics() of the recorded run, bit for bit") {
+  // Closed-loop runs of each method, clean and sensed, with a moving obstacle, one that stops
+  // early (a tight u_max), and record_every > 1: the metrics reduced during the run must be
+  // those of the same run recorded at every step, whatever is recorded.
+  const std::vector<Obstacle> obs = {obstacle(40.0, 5.0, 1.5, 1.0),
+                                     obstacle(70.0, -12.0, 1.5, 1.0, Vec2(0.0, 0.2))};
+  RunMetricsOptions mo;
+  mo.u_max = 3.0;
+  mo.w_max = 2.0;
+  mo.wheel_arm = 0.3;
+  mo.wheel_radius = 0.05;
+  mo.max_wheel_speed = 60.0;
+  int stopped = 0, sensed = 0, tracked = 0;
+  for (Method method : {Method::proposed, Method::inflexible, Method::safe}) {
+    for (int variant = 0; variant < 3; ++variant) {
+      ControllerParams p;
+      p.method = method;
+      p.perf_1.delta_l = 0.2;
+      p.tau_scale = {2.0, 0.0, 1.0, 1.0};
+      p.iota = 10.0;
+      p.tau_max = 2.0;
+      p.u_max = variant == 2 ? 1.0 : 3.0;  // 1 m/s cannot follow the reference: a stop
+      p.w_max = 2.0;
+      if (method == Method::safe) {  // the safe law's own funnels (test_safe_law.cpp)
+        p.perf_1.rho_inf = 0.2;
+        p.perf_1.mu = 0.2;
+        p.perf_2.rho_inf = 0.1;
+        p.perf_2.mu = 0.2;
+        p.tau_scale = {0.0, 0.0, 0.0, 0.0};
+        p.cos_e2_min = 0.5;
+        p.beta_ratio = 0.25;
+      }
+      SimulationOptions opt;
+      opt.t_final = 60.0;
+      opt.dt = 1e-2;
+      if (variant == 1) opt.sensing = SensorParams{0.01, 0.0175, 3, 0.05, 11};
+      const SimulationResult full = simulate(p, Sinusoid{}, obs, Pose{-10.0, -8.0, kPi / 2}, opt);
+      opt.run_metrics = mo;
+      opt.record_every = 1000;
+      const SimulationResult lean = simulate(p, Sinusoid{}, obs, Pose{-10.0, -8.0, kPi / 2}, opt);
+      CAPTURE(static_cast<int>(method));
+      CAPTURE(variant);
+      REQUIRE(lean.run_metrics.has_value());
+      REQUIRE(!full.run_metrics.has_value());
+      REQUIRE(lean.rows() < full.rows());
+      REQUIRE(lean.steps == full.steps);
+      REQUIRE(lean.completed == full.completed);
+      require_same(*lean.run_metrics, run_metrics(full, obs, mo));
+      stopped += !full.completed;
+      sensed += variant == 1;
+      tracked += std::isfinite(lean.run_metrics->mean_e1);  // ran past the transient
+    }
+  }
+  CHECK(tracked >= 3);  // ... and runs whose tracking figures are numbers
+  CHECK(stopped >= 1);  // the comparison covered a run that stopped early
+  CHECK(sensed == 3);
+}
+
+TEST_CASE("run metrics options are validated, naming the field") {
+  RunMetricsOptions o;
+  CHECK_NOTHROW(validate(o));
+  o.wheel_radius = -1.0;
+  CHECK_THROWS_WITH_AS(validate(o), doctest::Contains("wheel_radius = -1"), std::invalid_argument);
+  o = {};
+  o.u_max = 0.0;
+  CHECK_THROWS_WITH_AS(validate(o), doctest::Contains("u_max"), std::invalid_argument);
+  SimulationOptions so;
+  so.run_metrics = RunMetricsOptions{};
+  so.run_metrics->transient = std::nan("");
+  CHECK_THROWS_WITH_AS(validate(so), doctest::Contains("transient"), std::invalid_argument);
+}

@@ -147,3 +147,53 @@ def test_kernel_without_obstacles_or_transient() -> None:
     assert math.isnan(k["mean_e1"]) and math.isnan(k["peak_e1"]) and math.isnan(k["lag_time"])
     assert k["final_e1"] == res.e1[-1]
     assert k["u_abs_max"] == float(np.abs(res.u).max()) and math.isnan(k["wheel_speed_max"])
+
+
+def _same_value(a: object, b: object) -> bool:
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(_same_value(x, y) for x, y in zip(a, b))
+    return a == b
+
+
+@pytest.mark.parametrize(("family", "index"), CASES)
+@pytest.mark.parametrize("preset", ["robust", "safe"])
+def test_metrics_reduced_during_the_run_equal_the_recorded_runs(family: str, index: int,
+                                                                preset: str) -> None:
+    """The campaign measures a run while simulating it (no time series): every metric equals,
+    bit for bit, the one of the same run recorded at every step."""
+    from safetrack.campaign.metrics import run_metrics
+    from safetrack.campaign.runner import LENGTH_SCALE, _scenario
+
+    fams = load_families(family)
+    task = RunTask(fams[index % len(fams)], 11, index, preset)
+    spec, lean, refusal = simulate_task(task, record=False)
+    _, full, _ = simulate_task(task, record=True)
+    assert lean is not None and full is not None, refusal
+    assert lean.run_metrics is not None and full.run_metrics is None
+    assert lean.rows <= 2 < full.rows and lean.steps == full.steps
+    params = preset_params(spec.scale, preset)
+    kw = {"u_max": params.u_max, "w_max": params.w_max,
+          "length_scale": LENGTH_SCALE[spec.scale], "wheels": _scenario(spec.scale).wheels}
+    a = run_metrics(lean, spec.obstacles, **kw)
+    b = run_metrics(full, spec.obstacles, **kw)
+    assert a.keys() == b.keys()
+    for key in a:
+        assert _same_value(a[key], b[key]), (key, a[key], b[key])
+    # the reduced metrics survive pickling (a dask worker returns results that way)
+    import pickle
+
+    back = pickle.loads(pickle.dumps(lean))
+    assert back.run_metrics.keys() == lean.run_metrics.keys()
+    assert all(_same_value(back.run_metrics[k], v) for k, v in lean.run_metrics.items())
+
+
+def test_run_metrics_options_are_validated() -> None:
+    with pytest.raises(ValueError, match=r"wheel_radius = -1 is out of range"):
+        _core.RunMetricsOptions(wheel_radius=-1.0)
+    o = _core.RunMetricsOptions(u_max=3.0, transient=5.0)
+    assert o.u_max == 3.0 and o.transient == 5.0 and o.w_max == math.inf
+    o.lag_e1 = math.nan
+    with pytest.raises(ValueError, match="lag_e1"):
+        o.validate()

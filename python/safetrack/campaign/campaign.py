@@ -21,6 +21,7 @@ import json
 import math
 import os
 import shlex
+import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -153,9 +154,11 @@ def _pd() -> Any:
 
 
 def read_runs(path: Path) -> Any:
-    pd = _pd()
+    """The DataFrame of a runs.parquet, or None when there is none (pandas is then not
+    imported: a new campaign imports it while its first runs are under way)."""
     if not path.exists():
-        return pd.DataFrame()
+        return None
+    pd = _pd()
     try:
         return pd.read_parquet(path)
     except Exception as exc:  # noqa: BLE001 - any reader error is a bad file
@@ -209,7 +212,7 @@ def run_campaign(cfg: CampaignConfig) -> CampaignResult:
     path = out / "runs.parquet"
     existing = read_runs(path)
     rows: dict[tuple[str, str], dict[str, Any]] = {
-        (r["preset"], r["id"]): r for r in _records(existing)} if len(existing) else {}
+        (r["preset"], r["id"]): r for r in _records(existing)} if existing is not None else {}
     tasks = build_tasks(cfg, families)
     prints = {(t.preset, t.run_id): task_fingerprint(t) for t in tasks}
     stale = [k for k, fp in prints.items() if k in rows and rows[k].get("fingerprint") != fp]
@@ -231,6 +234,10 @@ def run_campaign(cfg: CampaignConfig) -> CampaignResult:
             write_runs(path, list(rows.values()))
             last_save[0] = time.monotonic()
 
+    # pandas (0.3-0.5 s to import) is needed for the outputs only: imported on a thread while
+    # the workers start and run, not before them (imports are thread-safe; the pool's
+    # processes come from a forkserver, never from a fork of this one).
+    threading.Thread(target=_pd, name="safetrack-import-pandas", daemon=True).start()
     try:
         if todo:
             consume(run_tasks(todo, engine=cfg.engine, workers=cfg.workers,
@@ -552,7 +559,7 @@ def rerun(cfg: CampaignConfig, run_id: str) -> tuple[dict[str, Any], list[str], 
         fig.savefig(out / "trajectory.png", dpi=110)
     diffs: list[str] = []
     stored = read_runs(Path(cfg.out) / "runs.parquet")
-    if len(stored):
+    if stored is not None and len(stored):
         sel = stored[(stored["id"] == run_id) & (stored["preset"] == cfg.preset)]
         if len(sel):
             old = _records(sel)[0]

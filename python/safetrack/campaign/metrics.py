@@ -95,19 +95,34 @@ def _stop(result: Any, ev: _Events, out: dict[str, Any]) -> None:
     ev.at(kind, float(result.failure_time), out["stop_status"])
 
 
+def metrics_options(*, u_max: float, w_max: float, length_scale: float = 1.0,
+                    wheels: Any = None) -> _core.RunMetricsOptions:
+    """The options of the one-pass metrics kernel for a run with these limits, length scale
+    and wheels: what ``simulate(run_metrics=...)`` and :func:`run_metrics` reduce with."""
+    return _core.RunMetricsOptions(u_max=u_max, w_max=w_max, limit_rtol=LIMIT_RTOL,
+                                   transient=TRANSIENT, lag_e1=LAG_E1 * length_scale,
+                                   **_wheel_options(wheels))
+
+
 def run_metrics(result: Any, obstacles: Sequence[ObstacleSpec], *, u_max: float,
                 w_max: float, length_scale: float = 1.0, wheels: Any = None,
                 t_final: float | None = None) -> dict[str, Any]:
-    """Every campaign metric of one simulated run (``result`` a SimulationResult recorded at
-    every step; definitions in docs/campaigns.md). The time series are reduced in one pass by
-    ``_core.run_metrics`` (include/safetrack/run_metrics.hpp); this assembles the row and picks
-    the first failure. ``t_final`` is accepted for symmetry with the run's options and not
-    needed."""
+    """Every campaign metric of one simulated run (definitions in docs/campaigns.md).
+    ``result`` is a SimulationResult recorded at every step, or one simulated with
+    ``run_metrics=metrics_options(...)`` (the same limits, scale and wheels as given here),
+    whose metrics were reduced during the run: then ``result.run_metrics`` is used as it is.
+    Otherwise the time series are reduced in one pass by ``_core.run_metrics``
+    (include/safetrack/run_metrics.hpp). This assembles the row and picks the first failure.
+    ``t_final`` is accepted for symmetry with the run's options and not needed."""
     del t_final
     out = empty_metrics(len(obstacles))
-    k = _core.run_metrics(result, [o.to_core() for o in obstacles], u_max=u_max, w_max=w_max,
-                          limit_rtol=LIMIT_RTOL, transient=TRANSIENT,
-                          lag_e1=LAG_E1 * length_scale, **_wheel_options(wheels))
+    k = result.run_metrics
+    if k is None:
+        opts = metrics_options(u_max=u_max, w_max=w_max, length_scale=length_scale,
+                               wheels=wheels)
+        k = _core.run_metrics(result, [ob.to_core() for ob in obstacles], **{
+            f: getattr(opts, f) for f in ("u_max", "w_max", "limit_rtol", "transient", "lag_e1",
+                                       "wheel_arm", "wheel_radius", "max_wheel_speed")})
     ev = _Events()
     if obstacles:
         dmin = k["min_distance"]

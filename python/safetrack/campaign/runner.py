@@ -19,6 +19,7 @@ from typing import Any, Callable
 from .. import _core
 from ..scenarios import DEFAULT_PRESET, load_scenario
 from .families import Family, RunSpec, sample_run
+from .metrics import metrics_options as _metrics_options
 from .metrics import refused_metrics, run_metrics
 
 #: DEFAULT_PRESET (safetrack.scenarios, read from the C++ io::kDefaultPreset, the one place it
@@ -137,15 +138,33 @@ def declare_sensing(params: _core.ControllerParams, spec: RunSpec) -> _core.Cont
     return params
 
 
-def simulate_task(task: RunTask) -> tuple[RunSpec, Any, str]:
-    """Sample and simulate one run: (spec, SimulationResult or None, refusal message)."""
+def metrics_options(spec: RunSpec, params: _core.ControllerParams) -> _core.RunMetricsOptions:
+    """What a run of ``spec`` is measured with: the preset's limits, the scale's wheels and lag
+    threshold (docs/campaigns.md, "Metrics")."""
+    return _metrics_options(u_max=params.u_max, w_max=params.w_max,
+                            length_scale=LENGTH_SCALE[spec.scale],
+                            wheels=_scenario(spec.scale).wheels)
+
+
+#: record_every of a measured-only run: row 0 and a stopping step are recorded, nothing else.
+_NO_RECORD = 2**62
+
+
+def simulate_task(task: RunTask, *, record: bool = True) -> tuple[RunSpec, Any, str]:
+    """Sample and simulate one run: (spec, SimulationResult or None, refusal message).
+
+    ``record=True`` records every step (the time series of a rerun or a figure); with
+    ``record=False`` the run is measured during the simulation instead (``result.run_metrics``,
+    bit-identical to the metrics of the recorded run) and hardly recorded: the campaign's way,
+    which spares the memory traffic of the time series (about 40 % of a run's time)."""
     spec = sample_run(task.family, task.seed, task.index)
     params = declare_sensing(preset_params(spec.scale, task.preset, task.sweep), spec)
     try:
         result = _core.simulate(
             params, spec.reference(), [o.to_core() for o in spec.obstacles],
             list(spec.initial_pose), t_final=spec.duration, dt=spec.dt,
-            sensing=spec.sensor())
+            sensing=spec.sensor(), record_every=1 if record else _NO_RECORD,
+            run_metrics=None if record else metrics_options(spec, params))
     except ValueError as exc:
         if str(exc).startswith("initial "):
             return spec, None, str(exc)
@@ -155,7 +174,7 @@ def simulate_task(task: RunTask) -> tuple[RunSpec, Any, str]:
 
 def execute(task: RunTask) -> dict[str, Any]:
     """One row of runs.parquet: identity, every sampled parameter, every metric."""
-    spec, result, refusal = simulate_task(task)
+    spec, result, refusal = simulate_task(task, record=False)
     row: dict[str, Any] = {
         "id": task.run_id,
         "family": task.label,
@@ -192,6 +211,10 @@ def _local(tasks: Sequence[RunTask], workers: int) -> Iterator[dict[str, Any]]:
     # forkserver: the parent already runs threads (tqdm's monitor, pyarrow's pools on resume),
     # and forking a multi-threaded process can deadlock; the server forks from a clean process.
     ctx = mp.get_context("forkserver" if sys.platform.startswith("linux") else "spawn")
+    if sys.platform.startswith("linux"):
+        # the server imports safetrack once and its children start with it (not K imports of
+        # ~0.2 s each); a no-op once this process's server runs
+        ctx.set_forkserver_preload([__name__])
     ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
     try:
         futures = [ex.submit(execute, t) for t in tasks]

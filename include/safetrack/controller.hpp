@@ -160,6 +160,12 @@ class Controller {
   std::uint64_t e2_rewinds() const { return rewinds_; }
   //! Safe law: the lifted e2 the next evaluate() starts from [rad] (the last step's, rewound).
   double e2_lifted() const { return e2_last_; }
+  //! Safe law: the obstacle whose safe circle the deadlock escape circulates along, or -1
+  //! (docs/safe_law.md#design-escape), and its direction (+1 counterclockwise about it).
+  int escape_obstacle() const { return esc_k_; }
+  double escape_direction() const { return esc_dir_; }
+  //! Safe law: how many escapes started since reset (3.13).
+  std::uint64_t escapes() const { return escapes_; }
   //! Safe law: the heading-weight scale lambda_o of obstacle k (1 unless the start was outside
   //! its safe set; docs/safe_law.md#start-outside).
   double heading_weight_scale(std::size_t k) const {
@@ -244,6 +250,11 @@ class Controller {
     std::fill(hw_lambda_.begin(), hw_lambda_.end(), 1.0);
     std::fill(hw_rate_.begin(), hw_rate_.end(), 0.0);
     hw_pending_ = safe;
+    esc_k_ = -1;
+    esc_stall_ = 0.0;
+    esc_candidate_ = -1;
+    esc_clear_ = false;
+    escapes_ = 0;
     reset_ = true;
     return rep;
   }
@@ -291,8 +302,10 @@ class Controller {
       joint_rows(pose, obstacles);                            // asymmetric CBF rows in (u, w)
       if (!std::isfinite(d.w_star) || !std::isfinite(d.u))
         return fail_before_filter(st | status::numerical_failure);
+      escape_target(pose, ref, obstacles);                    // (u*, w*) or the escape (3.13)
       joint_filter(obstacles.size, st);                       // (u, w) filtered together
       absorber(te, ang, ref, st);                             // sigma of the auxiliary system
+      escape_observe(te, ang, pose, ref, obstacles, st);      // deadlock detection (3.13)
     } else {
       cbf_rows(pose, obstacles);                              // (9)-(10)
       if (!std::isfinite(d.w_star) || !std::isfinite(d.u))
@@ -324,6 +337,7 @@ class Controller {
         lam = std::min(1.0, lam + dt * hw_rate_[k]);
         if (1.0 - lam < 1e-9) lam = 1.0;
       }
+      escape_advance(dt);
     }
     if (params_.method != Method::inflexible && timed) {
       const double kappa[2] = {params_.kappa_1, params_.kappa_2};
@@ -741,7 +755,8 @@ class Controller {
   void joint_filter(std::size_t n, std::uint32_t& st) noexcept {
     Diagnostics& d = diag_;
     const ControllerParams& P = params_;
-    JointFilterResult res = joint_.solve(d.u_star, d.w_star, ju_.data(), jw_.data(), jb_.data(),
+    const double tu = target_u_, tw = target_w_;  // (u*, w*), or the escape's nominal (3.13)
+    JointFilterResult res = joint_.solve(tu, tw, ju_.data(), jw_.data(), jb_.data(),
                                          n, jstate_.data(), d.violation.data());
     const bool reordered = !res.feasible && !res.overflow;
     if (reordered) {
@@ -757,12 +772,11 @@ class Controller {
         ow_[k] = jw_[order_[k]];
         ob_[k] = jb_[order_[k]];
       }
-      res = joint_.solve(d.u_star, d.w_star, ou_.data(), ow_.data(), ob_.data(), n,
-                         ostate_.data());
+      res = joint_.solve(tu, tw, ou_.data(), ow_.data(), ob_.data(), n, ostate_.data());
       for (std::size_t k = 0; k < n; ++k) jstate_[order_[k]] = ostate_[k];
     }
-    const double u_box = std::clamp(d.u_star, -P.u_max, P.u_max);
-    const double w_box = std::clamp(d.w_star, -P.w_max, P.w_max);
+    const double u_box = std::clamp(tu, -P.u_max, P.u_max);
+    const double w_box = std::clamp(tw, -P.w_max, P.w_max);
     if (!res.feasible) st |= status::filter_infeasible;
     if (res.u_saturated) st |= status::u_saturated;
     if (res.w_saturated) st |= status::w_saturated;
@@ -809,6 +823,175 @@ class Controller {
     }
   }
 
+  // ------------------------------------------------- the deadlock escape (3.13) ------
+  //! Stall time [s] of a blocked filter, in units of 1 / alpha, after which the escape starts.
+  static constexpr double kEscapeEnter = 1.0;
+  //! Escape speed cap, as a share of u_max.
+  static constexpr double kEscapeSpeed = 0.5;
+  //! The circulation radius d_e: h~ side-on = kEscapeSlack beta~ (room to turn inwards).
+  static constexpr double kEscapeSlack = 0.25;
+  //! The direction is the short way round unless the reference is within this angle of the
+  //! antipode; then the way the robot already heads.
+  static constexpr double kEscapeTie = 0.1 * kPi;
+  //! An overshoot of the reference's angle by less than this holds the direction.
+  static constexpr double kEscapeBack = 0.05 * kPi;
+
+  //! Distance [m] from c to the segment [a, b].
+  static double segment_distance(double ax, double ay, double bx, double by, double cx,
+                                 double cy) noexcept {
+    const double vx = bx - ax, vy = by - ay, wx = cx - ax, wy = cy - ay;
+    const double vv = vx * vx + vy * vy;
+    const double t = vv > 0.0 ? std::clamp((wx * vx + wy * vy) / vv, 0.0, 1.0) : 0.0;
+    const double ex = wx - t * vx, ey = wy - t * vy;
+    return std::sqrt(ex * ex + ey * ey);
+  }
+
+  //! The escape geometry around obstacle k: the robot's angle about it, the reference's, the
+  //! distance, and r~ (of the last joint_rows).
+  struct EscapeFrame {
+    double dx = 0.0, dy = 0.0, d = 0.0;  //!< p - p_o and its norm [m]
+    double psi_r = 0.0, psi_d = 0.0;     //!< angles of p and p_d about p_o [rad]
+    double r = 0.0;                      //!< r~ [m]
+    bool blocked = false;                //!< the segment [p, p_d] meets the disc r~
+  };
+  EscapeFrame escape_frame(std::size_t k, const Pose& pose, const ReferenceSample& ref,
+                           Span<Obstacle> obstacles) const noexcept {
+    EscapeFrame f;
+    const Obstacle& o = obstacles[k];
+    const double ox = o.position.x(), oy = o.position.y();
+    f.dx = pose.x - ox;
+    f.dy = pose.y - oy;
+    f.d = std::sqrt(f.dx * f.dx + f.dy * f.dy);
+    f.psi_r = std::atan2(f.dy, f.dx);
+    f.psi_d = std::atan2(ref.position.y() - oy, ref.position.x() - ox);
+    f.r = robust_memo_[k].value.r;
+    f.blocked = segment_distance(pose.x, pose.y, ref.position.x(), ref.position.y(), ox, oy) < f.r;
+    return f;
+  }
+
+  //! Safe law: the filter's target, (u*, w*), or while escaping a deadlock (3.13) the nominal
+  //! that circulates along the safe circle of the blocking obstacle towards the reference.
+  void escape_target(const Pose& pose, const ReferenceSample& ref,
+                     Span<Obstacle> obstacles) noexcept {
+    Diagnostics& d = diag_;
+    const ControllerParams& P = params_;
+    target_u_ = d.u_star;
+    target_w_ = d.w_star;
+    esc_dir_next_ = esc_dir_;
+    if (esc_k_ < 0) return;
+    const std::size_t k = static_cast<std::size_t>(esc_k_);
+    if (k >= obstacles.size) return;  // the obstacle list changed: advance() ends the escape
+    const EscapeFrame f = escape_frame(k, pose, ref, obstacles);
+    if (!(f.d > 0.0)) return;
+    const RobustCbf& m = robust_memo_[k].value;
+    const double lam = hw_lambda_[k];
+    // d_e: h~ = kEscapeSlack beta~ side-on (g = 1/4).
+    const double de =
+        std::sqrt(m.r * m.r + lam * (0.25 * m.beta + m.h_off) + kEscapeSlack * m.beta);
+    // Arc to the reference's angle in the escape's direction. The direction turns when the
+    // reference's angle is more than kEscapeBack behind (and not near the antipode, where the
+    // arc the long way is about as short); a smaller overshoot counts as 0 (hysteresis).
+    double gap = esc_dir_ * wrap_angle(f.psi_d - f.psi_r);
+    if (gap < 0.0) {
+      if (gap > -kEscapeBack) {
+        gap = 0.0;
+      } else if (gap > -(kPi - kEscapeTie)) {
+        esc_dir_next_ = -esc_dir_;
+        gap = -gap;
+      } else {
+        gap += 2.0 * kPi;
+      }
+    }
+    const double dir = esc_dir_next_;
+    // Tangent heading, turned inwards by delta when outside d_e (outwards inside it).
+    const double delta = std::atan2(f.d - de, 0.5 * de);
+    const double phi_o = f.psi_r + kPi;  // bearing of the obstacle from the robot
+    const double theta_t = dir * (0.5 * kPi + delta) - kPi;
+    // Turn on the branch that never faces the obstacle (theta = 0): both angles in [0, 2 pi).
+    auto unit = [](double a) {
+      double r = std::fmod(a, 2.0 * kPi);
+      return r < 0.0 ? r + 2.0 * kPi : r;
+    };
+    const double err = unit(theta_t) - unit(pose.phi - phi_o);
+    const double u_cap = kEscapeSpeed * P.u_max;
+    const double u = std::min(u_cap, P.alpha * f.d * gap) * std::max(0.0, std::cos(err));
+    // Feed-forward: the rate of the robot's angle about the obstacle at u.
+    const Obstacle& o = obstacles[k];
+    const double rvx = u * std::cos(pose.phi) - o.velocity.x();
+    const double rvy = u * std::sin(pose.phi) - o.velocity.y();
+    const double psi_dot = (f.dx * rvy - f.dy * rvx) / (f.d * f.d);
+    const double w = psi_dot + P.l_2 * err;
+    if (std::isfinite(u) && std::isfinite(w)) {
+      target_u_ = u;
+      target_w_ = w;
+    }
+  }
+
+  //! Safe law: what advance() needs to start or end an escape (3.13), from this step's filter.
+  void escape_observe(const TrackingErrors& te, const ErrorAngles& ang, const Pose& pose,
+                      const ReferenceSample& ref, Span<Obstacle> obstacles,
+                      std::uint32_t st) noexcept {
+    const Diagnostics& d = diag_;
+    esc_candidate_ = -1;
+    esc_clear_ = false;
+    if (esc_k_ >= 0) {
+      const std::size_t k = static_cast<std::size_t>(esc_k_);
+      if (k >= obstacles.size) {
+        esc_clear_ = true;
+        return;
+      }
+      const EscapeFrame f = escape_frame(k, pose, ref, obstacles);
+      // Ends when the straight path to the reference misses the disc and the heading phi_d is
+      // admissible where the robot is (h~ at phi = phi_d >= 0): the law needs no turn the
+      // filter forbids.
+      Pose facing = pose;
+      facing.phi = te.phi_d;
+      const RobustCbf& m = robust_memo_[k].value;
+      const double lam = hw_lambda_[k];
+      const double h_d =
+          cbf_asym_row(facing, obstacles[k], params_.alpha, lam * m.beta, m.r, lam * m.h_off).h;
+      esc_clear_ = !f.blocked && h_d >= 0.0;
+      return;
+    }
+    // A deadlock candidate: a binding row whose disc blocks the straight path to the reference,
+    // and e1 not decreasing with the applied input. The nearest (smallest h~) such obstacle.
+    if ((st & status::filter_active) == 0 || !(e1_dot(ang, ref.velocity, d.u) >= 0.0)) return;
+    double best = kInf;
+    for (std::size_t k = 0; k < obstacles.size; ++k) {
+      if (jstate_[k] != JointRowState::active || !(d.h[k] < best)) continue;
+      const EscapeFrame f = escape_frame(k, pose, ref, obstacles);
+      if (!f.blocked || !(f.d > 0.0)) continue;
+      best = d.h[k];
+      esc_candidate_ = static_cast<int>(k);
+      const double gap = wrap_angle(f.psi_d - f.psi_r);
+      if (std::abs(gap) < kPi - kEscapeTie) {
+        esc_candidate_dir_ = gap >= 0.0 ? 1.0 : -1.0;
+      } else {  // near the antipode: the way the robot heads (counterclockwise: +1)
+        const double cross = f.dx * std::sin(pose.phi) - f.dy * std::cos(pose.phi);
+        esc_candidate_dir_ = cross >= 0.0 ? 1.0 : -1.0;
+      }
+    }
+  }
+
+  //! Safe law, advance(): the stall timer, the start and the end of an escape (3.13).
+  void escape_advance(double dt) noexcept {
+    if (esc_k_ >= 0) {
+      esc_dir_ = esc_dir_next_;
+      if (esc_clear_) {
+        esc_k_ = -1;
+        esc_stall_ = 0.0;
+      }
+      return;
+    }
+    esc_stall_ = esc_candidate_ >= 0 ? esc_stall_ + dt : std::max(0.0, esc_stall_ - dt);
+    if (esc_candidate_ >= 0 && esc_stall_ * params_.alpha >= kEscapeEnter) {
+      esc_k_ = esc_candidate_;
+      esc_dir_ = esc_candidate_dir_;
+      esc_stall_ = 0.0;
+      ++escapes_;
+    }
+  }
+
   //! robust_cbf() of one obstacle slot, memoised on its four arguments (compared bit for bit, so
   //! the result is the one a fresh call gives). They change only with the obstacle, the limits or
   //! the hold interval, and the asin and divisions are the costliest part of a joint row.
@@ -843,6 +1026,17 @@ class Controller {
   //! (docs/safe_law.md#start-outside); hw_pending_: the first step after reset sets lambda.
   std::vector<double> hw_lambda_, hw_rate_;
   bool hw_pending_ = false;
+  //! Safe law, the deadlock escape (3.13): the filter's target of this step; the circulated
+  //! obstacle (-1: none) and direction (+1 counterclockwise about it); the stall timer [s]; from
+  //! the last evaluate(): the candidate obstacle and direction and whether the escape may end.
+  double target_u_ = 0.0, target_w_ = 0.0;
+  int esc_k_ = -1;
+  double esc_dir_ = 1.0, esc_dir_next_ = 1.0;
+  double esc_stall_ = 0.0;
+  int esc_candidate_ = -1;
+  double esc_candidate_dir_ = 1.0;
+  bool esc_clear_ = false;
+  std::uint64_t escapes_ = 0;
   double w_prev_ = 0.0;
   bool reset_ = false;
   double t0_ = 0.0;

@@ -835,6 +835,12 @@ class Controller {
   static constexpr double kEscapeTie = 0.1 * kPi;
   //! An overshoot of the reference's angle by less than this holds the direction.
   static constexpr double kEscapeBack = 0.05 * kPi;
+  //! Stalled: moving round the disc towards the reference's angle slower than kStallShare of the
+  //! reference's speed (and than kStallFloor u_max).
+  static constexpr double kStallShare = 0.5;
+  //! The escape ends when e1 < kEscapeNear e1_n (the reference is close).
+  static constexpr double kEscapeNear = 4.0;
+  static constexpr double kStallFloor = 0.05;
 
   //! Distance [m] from c to the segment [a, b].
   static double segment_distance(double ax, double ay, double bx, double by, double cx,
@@ -914,9 +920,16 @@ class Controller {
     };
     const double err = unit(theta_t) - unit(pose.phi - phi_o);
     const double u_cap = kEscapeSpeed * P.u_max;
-    const double u = std::min(u_cap, P.alpha * f.d * gap) * std::max(0.0, std::cos(err));
-    // Feed-forward: the rate of the robot's angle about the obstacle at u.
+    // Speed: the reference's angle's rate about p_o (its projection on the circle moves at
+    // d psi_d') plus alpha times the arc, at most kEscapeSpeed u_max.
     const Obstacle& o = obstacles[k];
+    const double qx = ref.position.x() - o.position.x(), qy = ref.position.y() - o.position.y();
+    const double q2 = qx * qx + qy * qy;
+    const double qvx = ref.velocity.x() - o.velocity.x(), qvy = ref.velocity.y() - o.velocity.y();
+    const double psi_d_dot = q2 > 0.0 ? (qx * qvy - qy * qvx) / q2 : 0.0;
+    const double along = std::clamp(dir * psi_d_dot * f.d + P.alpha * f.d * gap, 0.0, u_cap);
+    const double u = (std::isfinite(along) ? along : 0.0) * std::max(0.0, std::cos(err));
+    // Feed-forward: the rate of the robot's angle about the obstacle at u.
     const double rvx = u * std::cos(pose.phi) - o.velocity.x();
     const double rvy = u * std::sin(pose.phi) - o.velocity.y();
     const double psi_dot = (f.dx * rvy - f.dy * rvx) / (f.d * f.d);
@@ -950,26 +963,46 @@ class Controller {
       const double lam = hw_lambda_[k];
       const double h_d =
           cbf_asym_row(facing, obstacles[k], params_.alpha, lam * m.beta, m.r, lam * m.h_off).h;
-      esc_clear_ = !f.blocked && h_d >= 0.0;
+      // Also when the reference is within kEscapeNear e1_n: the reference leaving the disc
+      // towards a robot that holds at its angle would run over it (e1 -> 0, phi_d turning by pi
+      // within a step); the surge law's stand-off (3.1) backs off instead.
+      esc_clear_ = (!f.blocked && h_d >= 0.0) || te.e1 < kEscapeNear * e1_nominal_;
       return;
     }
     // A deadlock candidate: a binding row whose disc blocks the straight path to the reference,
-    // and e1 not decreasing with the applied input. The nearest (smallest h~) such obstacle.
+    // e1 not decreasing with the applied input, and the robot not moving round the disc towards
+    // the reference's angle at kStallShare of the reference's speed (a robot that slides along
+    // the safe circle behind a reference inside the disc is not stalled). The nearest (smallest
+    // h~) blocking obstacle.
     if ((st & status::filter_active) == 0 || !(e1_dot(ang, ref.velocity, d.u) >= 0.0)) return;
+    int cand = -1;
     double best = kInf;
     for (std::size_t k = 0; k < obstacles.size; ++k) {
       if (jstate_[k] != JointRowState::active || !(d.h[k] < best)) continue;
       const EscapeFrame f = escape_frame(k, pose, ref, obstacles);
       if (!f.blocked || !(f.d > 0.0)) continue;
       best = d.h[k];
-      esc_candidate_ = static_cast<int>(k);
-      const double gap = wrap_angle(f.psi_d - f.psi_r);
-      if (std::abs(gap) < kPi - kEscapeTie) {
-        esc_candidate_dir_ = gap >= 0.0 ? 1.0 : -1.0;
-      } else {  // near the antipode: the way the robot heads (counterclockwise: +1)
-        const double cross = f.dx * std::sin(pose.phi) - f.dy * std::cos(pose.phi);
-        esc_candidate_dir_ = cross >= 0.0 ? 1.0 : -1.0;
-      }
+      cand = static_cast<int>(k);
+    }
+    if (cand < 0) return;
+    const std::size_t k = static_cast<std::size_t>(cand);
+    const EscapeFrame f = escape_frame(k, pose, ref, obstacles);
+    const Obstacle& o = obstacles[k];
+    const double rvx = d.u * std::cos(pose.phi) - o.velocity.x();
+    const double rvy = d.u * std::sin(pose.phi) - o.velocity.y();
+    const double v_t = (f.dx * rvy - f.dy * rvx) / f.d;  // counterclockwise speed round p_o
+    const double gap = wrap_angle(f.psi_d - f.psi_r);
+    const bool tie = !(std::abs(gap) < kPi - kEscapeTie);
+    const double toward = tie ? std::abs(v_t) : (gap >= 0.0 ? v_t : -v_t);
+    double v_stall = kStallShare * ref.velocity.norm();
+    if (std::isfinite(params_.u_max)) v_stall = std::max(v_stall, kStallFloor * params_.u_max);
+    if (!(toward < v_stall)) return;
+    esc_candidate_ = cand;
+    if (!tie) {
+      esc_candidate_dir_ = gap >= 0.0 ? 1.0 : -1.0;
+    } else {  // near the antipode: the way the robot heads (counterclockwise: +1)
+      const double cross = f.dx * std::sin(pose.phi) - f.dy * std::cos(pose.phi);
+      esc_candidate_dir_ = cross >= 0.0 ? 1.0 : -1.0;
     }
   }
 

@@ -696,3 +696,116 @@ TEST_CASE("safe law: sampled at 10 ms, a fast catch-up does not run over the ref
     if (r.t[k] >= 100.0 && r.t[k] <= 115.0) min_late = std::min(min_late, r.e1[k]);
   CHECK(min_late > 0.03);  // e1_n / 2 ~ 0.06 m here (0.002 m without the cap)
 }
+
+namespace {
+
+// max e1 over t >= t_from of a run.
+double peak_e1_after(const SimulationResult& r, double t_from) {
+  double m = 0.0;
+  for (std::size_t k = 0; k < r.rows(); ++k)
+    if (r.t[k] >= t_from) m = std::max(m, r.e1[k]);
+  return m;
+}
+
+// The run of check_run again, step by step through a Controller (the exact arc, no sensor: what
+// simulate() does), to read the escape's state: how many escapes started, and the step counts
+// with an escape on.
+struct EscapeTrace {
+  std::uint64_t escapes = 0;
+  std::size_t escape_steps = 0, steps = 0;
+  int last_obstacle = -2;
+};
+EscapeTrace trace_escape(const ControllerParams& P, const Trajectory& ref, const std::vector<Obstacle>& obs,
+                         const Pose& start, double dt, double t_final) {
+  ControllerParams p = P;
+  p.max_obstacles = std::max<std::size_t>(p.max_obstacles, obs.size());
+  Controller c(p);
+  std::vector<Obstacle> now = obs;
+  Pose pose = start;
+  c.reset(0.0, pose, ref.sample(0.0), now);
+  EscapeTrace tr;
+  const auto steps = static_cast<std::size_t>(std::llround(t_final / dt));
+  for (std::size_t k = 0; k < steps; ++k) {
+    const double t = static_cast<double>(k) * dt;
+    for (std::size_t j = 0; j < now.size(); ++j) now[j].position = obs[j].position_at(t);
+    const Command cmd = c.step(t, pose, ref.sample(t), now, dt);
+    tr.escape_steps += c.escape_obstacle() >= 0;
+    ++tr.steps;
+    pose = integrate_exact(pose, cmd.u, cmd.w, dt);
+  }
+  tr.escapes = c.escapes();
+  tr.last_obstacle = c.escape_obstacle();
+  return tr;
+}
+
+}  // namespace
+
+TEST_CASE("safe law: a robot parked on a safe circle escapes along it and tracks again (3.13)") {
+  // Campaign layouts that parked (docs/safe_law.md#design-escape): the reference passes through
+  // a safe disc and leaves it on the far side; the robot sat side-on on the safe circle, the turn
+  // towards phi_d forbidden by the filter and u* ~ 0, while e1 grew (static/3/00029: 64 m at the
+  // end; moving/7/00022: 95 m). Every claim is asserted at every step by check_run.
+  const ControllerParams P = safe_params();
+  struct Layout {
+    std::string name;
+    Sinusoid ref;
+    std::vector<Obstacle> obs;
+    Pose start;
+    double t_final;
+  };
+  const std::vector<Layout> layouts = {
+      {"static/3/00029",
+       Sinusoid{0.4358268275326632, -9.80133411856739, 0.06592956361614905, 0.0, 0.0},
+       {make_obstacle(Vec2(41.27046084893421, 5.205710206873265), Vec2::Zero(), 1.0793511741567783,
+                      2.9436211394325067),
+        make_obstacle(Vec2(11.590245707024254, -11.453057297676374), Vec2::Zero(),
+                      1.4676423805051526, 2.3651955505123023)},
+       Pose{-6.026079758543115, -9.79084898153345, -0.04436992178271493},
+       162.12466374343487},
+      {"moving/7/00022",
+       Sinusoid{0.4106003630050785, 7.419142188690437, 0.03521182972765652, 0.0, 0.0},
+       {make_obstacle(Vec2(100.94877370689133, 12.329538872804063),
+                      Vec2(0.005753186568540315, -0.02196385512322135), 1.0612285114530398,
+                      2.1989967370015684),
+        make_obstacle(Vec2(128.41001614185654, 41.5101119759684),
+                      Vec2(-0.22187034141675674, -0.16912054021883863), 1.2585752268655166,
+                      2.0668074916500916),
+        make_obstacle(Vec2(70.83465404263436, -9.495759893542507),
+                      Vec2(-0.028186294925862877, 0.040261557820652216), 1.0067116831126859,
+                      2.368794681474933),
+        make_obstacle(Vec2(13.692372127763546, -2.13840957498116),
+                      Vec2(0.005153163912647642, 0.16843628582026504), 1.7224676320678878,
+                      2.163283872960288),
+        make_obstacle(Vec2(24.73491176268135, 0.36575529603055834),
+                      Vec2(0.030640956990298233, 0.11234371326925302), 1.6667423885488366,
+                      2.0845086337385257)},
+       Pose{12.802757212380412, -6.323762912368026, 1.9912036296793407},
+       293.09101864521506},
+  };
+  for (const Layout& L : layouts) {
+    CAPTURE(L.name);
+    LoopStats st;
+    int fails = 0;
+    const SimulationResult r = check_run(P, L.ref, L.obs, L.start, 0.001, L.t_final, st, fails);
+    CHECK(fails == 0);
+    REQUIRE(r.rows() > 0);
+    CHECK(r.e1.back() < 1.0);               // tracking at the end
+    CHECK(peak_e1_after(r, 20.0) < 5.0);    // no parking episode
+    const EscapeTrace tr = trace_escape(P, L.ref, L.obs, L.start, 0.001, L.t_final);
+    CHECK(tr.escapes >= 1);                 // the escape did the work ...
+    CHECK(tr.escape_steps < tr.steps / 4);  // ... for a short part of the run
+    CHECK(tr.last_obstacle == -1);          // and ended
+    MESSAGE(L.name << ": " << tr.escapes << " escapes, " << tr.escape_steps * 0.001
+                   << " s escaping, final e1 " << r.e1.back() << " m, min clearance " << st.min_clearance);
+  }
+}
+
+TEST_CASE("safe law: no escape away from deadlocks (3.13)") {
+  // Free space, and a static obstacle the reference passes beside (outside its safe disc): the
+  // filter may act, but the path to the reference is never blocked, so no escape starts.
+  const ControllerParams P = safe_params();
+  const Line ref{Vec2(0, 0), Vec2(0.5, 0)};
+  CHECK(trace_escape(P, ref, {}, Pose{-8, 3, 2.0}, 0.002, 60.0).escapes == 0);
+  const std::vector<Obstacle> beside = {make_obstacle(Vec2(20, 7.0), Vec2::Zero(), 1.5, 2.5)};
+  CHECK(trace_escape(P, ref, beside, Pose{-8, 3, 2.0}, 0.002, 90.0).escapes == 0);
+}

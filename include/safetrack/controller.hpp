@@ -254,6 +254,8 @@ class Controller {
     esc_stall_ = 0.0;
     esc_candidate_ = -1;
     esc_clear_ = false;
+    esc_blocked_ = false;
+    esc_reverse_ = false;
     escapes_ = 0;
     reset_ = true;
     return rep;
@@ -826,6 +828,8 @@ class Controller {
   // ------------------------------------------------- the deadlock escape (3.13) ------
   //! Stall time [s] of a blocked filter, in units of 1 / alpha, after which the escape starts.
   static constexpr double kEscapeEnter = 1.0;
+  //! Blocked time [1 / alpha] of an escape after which it backs out the other way (or ends).
+  static constexpr double kEscapeStuck = 2.0;
   //! Escape speed cap, as a share of u_max.
   static constexpr double kEscapeSpeed = 0.5;
   //! The circulation radius d_e: h~ side-on = kEscapeSlack beta~ (room to turn inwards).
@@ -884,6 +888,7 @@ class Controller {
     target_u_ = d.u_star;
     target_w_ = d.w_star;
     esc_dir_next_ = esc_dir_;
+    esc_along_ = 0.0;
     if (esc_k_ < 0) return;
     const std::size_t k = static_cast<std::size_t>(esc_k_);
     if (k >= obstacles.size) return;  // the obstacle list changed: advance() ends the escape
@@ -898,7 +903,9 @@ class Controller {
     // reference's angle is more than kEscapeBack behind (and not near the antipode, where the
     // arc the long way is about as short); a smaller overshoot counts as 0 (hysteresis).
     double gap = esc_dir_ * wrap_angle(f.psi_d - f.psi_r);
-    if (gap < 0.0) {
+    if (esc_reverse_) {  // the way back out of a blocked escape: the long way, no turning back
+      if (gap < 0.0) gap += 2.0 * kPi;
+    } else if (gap < 0.0) {
       if (gap > -kEscapeBack) {
         gap = 0.0;
       } else if (gap > -(kPi - kEscapeTie)) {
@@ -912,7 +919,9 @@ class Controller {
     // Tangent heading, turned inwards by delta when outside d_e (outwards inside it).
     const double delta = std::atan2(f.d - de, 0.5 * de);
     const double phi_o = f.psi_r + kPi;  // bearing of the obstacle from the robot
-    const double theta_t = dir * (0.5 * kPi + delta) - kPi;
+    // (Reversing, after a blocked escape: the same motion with the heading turned by pi, so the
+    // robot backs out along the circle without turning round in the gap that blocked it.)
+    const double theta_t = dir * (0.5 * kPi + delta) - kPi + (esc_reverse_ ? kPi : 0.0);
     // Turn on the branch that never faces the obstacle (theta = 0): both angles in [0, 2 pi).
     auto unit = [](double a) {
       double r = std::fmod(a, 2.0 * kPi);
@@ -928,7 +937,9 @@ class Controller {
     const double qvx = ref.velocity.x() - o.velocity.x(), qvy = ref.velocity.y() - o.velocity.y();
     const double psi_d_dot = q2 > 0.0 ? (qx * qvy - qy * qvx) / q2 : 0.0;
     const double along = std::clamp(dir * psi_d_dot * f.d + P.alpha * f.d * gap, 0.0, u_cap);
-    const double u = (std::isfinite(along) ? along : 0.0) * std::max(0.0, std::cos(err));
+    esc_along_ = std::isfinite(along) ? along : 0.0;
+    const double u = (std::isfinite(along) ? along : 0.0) * std::max(0.0, std::cos(err)) *
+                     (esc_reverse_ ? -1.0 : 1.0);
     // Feed-forward: the rate of the robot's angle about the obstacle at u.
     const double rvx = u * std::cos(pose.phi) - o.velocity.x();
     const double rvy = u * std::sin(pose.phi) - o.velocity.y();
@@ -947,6 +958,7 @@ class Controller {
     const Diagnostics& d = diag_;
     esc_candidate_ = -1;
     esc_clear_ = false;
+    esc_blocked_ = false;
     if (esc_k_ >= 0) {
       const std::size_t k = static_cast<std::size_t>(esc_k_);
       if (k >= obstacles.size) {
@@ -967,6 +979,14 @@ class Controller {
       // towards a robot that holds at its angle would run over it (e1 -> 0, phi_d turning by pi
       // within a step); the surge law's stand-off (3.1) backs off instead.
       esc_clear_ = (!f.blocked && h_d >= 0.0) || te.e1 < kEscapeNear * e1_nominal_;
+      // The escape itself blocked (another disc in the way): its speed round p_o in its
+      // direction below kStallShare of the speed asked for.
+      const Obstacle& o = obstacles[k];
+      const double rvx = d.u * std::cos(pose.phi) - o.velocity.x();
+      const double rvy = d.u * std::sin(pose.phi) - o.velocity.y();
+      const double moved = esc_dir_next_ * (f.dx * rvy - f.dy * rvx) / f.d;
+      // (the speed asked for along the circle, also while the nominal turns in place first)
+      esc_blocked_ = esc_along_ > stall_speed(ref) && moved < kStallShare * esc_along_;
       return;
     }
     // A deadlock candidate: a binding row whose disc blocks the straight path to the reference,
@@ -994,9 +1014,7 @@ class Controller {
     const double gap = wrap_angle(f.psi_d - f.psi_r);
     const bool tie = !(std::abs(gap) < kPi - kEscapeTie);
     const double toward = tie ? std::abs(v_t) : (gap >= 0.0 ? v_t : -v_t);
-    double v_stall = kStallShare * ref.velocity.norm();
-    if (std::isfinite(params_.u_max)) v_stall = std::max(v_stall, kStallFloor * params_.u_max);
-    if (!(toward < v_stall)) return;
+    if (!(toward < stall_speed(ref))) return;
     esc_candidate_ = cand;
     if (!tie) {
       esc_candidate_dir_ = gap >= 0.0 ? 1.0 : -1.0;
@@ -1006,11 +1024,24 @@ class Controller {
     }
   }
 
+  //! The speed round a disc below which a robot is stalled [m/s] (3.13).
+  double stall_speed(const ReferenceSample& ref) const noexcept {
+    double v = kStallShare * ref.velocity.norm();
+    if (std::isfinite(params_.u_max)) v = std::max(v, kStallFloor * params_.u_max);
+    return v;
+  }
+
   //! Safe law, advance(): the stall timer, the start and the end of an escape (3.13).
   void escape_advance(double dt) noexcept {
     if (esc_k_ >= 0) {
       esc_dir_ = esc_dir_next_;
-      if (esc_clear_) {
+      esc_stall_ = esc_blocked_ ? esc_stall_ + dt : std::max(0.0, esc_stall_ - dt);
+      const bool stuck = esc_stall_ * params_.alpha >= kEscapeStuck;
+      if (stuck && !esc_reverse_) {  // blocked: back out the other way round
+        esc_dir_ = -esc_dir_;
+        esc_reverse_ = true;
+        esc_stall_ = 0.0;
+      } else if (esc_clear_ || stuck) {  // cleared, or blocked both ways: the law again
         esc_k_ = -1;
         esc_stall_ = 0.0;
       }
@@ -1020,6 +1051,7 @@ class Controller {
     if (esc_candidate_ >= 0 && esc_stall_ * params_.alpha >= kEscapeEnter) {
       esc_k_ = esc_candidate_;
       esc_dir_ = esc_candidate_dir_;
+      esc_reverse_ = false;
       esc_stall_ = 0.0;
       ++escapes_;
     }
@@ -1069,6 +1101,9 @@ class Controller {
   int esc_candidate_ = -1;
   double esc_candidate_dir_ = 1.0;
   bool esc_clear_ = false;
+  bool esc_blocked_ = false;  //!< the escape's own progress blocked (last evaluate)
+  double esc_along_ = 0.0;    //!< the speed along the circle the escape asked for [m/s]
+  bool esc_reverse_ = false;  //!< backing out the other way round after a blocked escape
   std::uint64_t escapes_ = 0;
   double w_prev_ = 0.0;
   bool reset_ = false;

@@ -827,7 +827,7 @@ class Controller {
 
   // ------------------------------------------------- the deadlock escape (3.13) ------
   //! Stall time [s] of a blocked filter, in units of 1 / alpha, after which the escape starts.
-  static constexpr double kEscapeEnter = 1.0;
+  static constexpr double kEscapeEnter = 2.0;
   //! Blocked time [1 / alpha] of an escape after which it backs out the other way (or ends).
   static constexpr double kEscapeStuck = 2.0;
   //! Escape speed cap, as a share of u_max.

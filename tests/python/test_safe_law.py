@@ -111,6 +111,23 @@ def test_safe_starts_outside_the_safe_set_stay_out_of_the_disc(label: str, index
     assert not row["limits"]
 
 
+#: Campaign runs (seed 7) that parked on a safe circle before the deadlock escape
+#: (docs/safe_law.md#design-escape): final e1 95 m, 14.6 m, 0.2 m after a 51 m episode, 50 m, 49 m.
+PARKED = [("moving", 22), ("moving", 2), ("moving", 1), ("static", 1), ("static", 54)]
+
+
+@pytest.mark.parametrize("label,index", PARKED)
+def test_safe_runs_that_parked_track_again(label: str, index: int) -> None:
+    fam = next(f for f in load_families(label.split("/")[0]) if f.label == label)
+    row = execute(RunTask(fam, 7, index, "safe"))
+    assert row["completed"]
+    assert row["clearance_min"] >= -1e-3, row["clearance"]  # true pose
+    assert not row["collision"] and not row["funnel_exit"]
+    assert row["infeasible_steps"] == 0
+    assert row["final_e1"] < 1.0
+    assert row["peak_e1"] < 5.0
+
+
 def test_safe_preset_on_the_paper_scenario() -> None:
     """The paper's scenario at 10 ms: safe on the true pose, errors inside their funnels, limits
     respected, no lost guarantee."""

@@ -546,7 +546,6 @@ class Controller {
   // ------------------------------------------------------------------ the safe law ------
   // docs/safe_law.md, section 3. Constants of the design (documented there).
   static constexpr double kNoiseSigmas = 6.0;    //!< k: funnel and margin widths in std devs
-  static constexpr double kNoiseHeading = 0.02;  //!< beta_2 [rad]: heading noise from position
   //! Clip of q(e_n) in zeta_ref: e1's lower bound (<= -rho_1inf < 0 <= e1) cannot be reached, so
   //! its target may sit near it; e2 keeps 10 % of its band (sampled-time room).
   static constexpr double kRefQ[2] = {0.95, 0.8};
@@ -604,7 +603,7 @@ class Controller {
     // reference moving across the line of sight), within standoff_rate_ratio w_max.
     const double vd0 = ref.velocity.norm();
     const double e1n =
-        std::max({0.5 * P.perf_1.rho_inf, k * sp, sp / kNoiseHeading,
+        std::max({0.5 * P.perf_1.rho_inf, k * sp, sp / P.standoff_heading_jitter,
                   std::isfinite(P.w_max) && P.w_max > 0.0
                       ? vd0 / (P.standoff_rate_ratio * P.w_max) : 0.0});
     if (!std::isfinite(e1n))

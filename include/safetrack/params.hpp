@@ -112,7 +112,10 @@ struct Field {
     "safe law: declared age of the measured pose (latency)")                                    \
   X(double, standoff_rate_ratio, 1.0, ranges::positive, "-",                                    \
     "safe law: the e1 stand-off e1_n is at least |p_d'(t0)| / (standoff_rate_ratio w_max), the " \
-    "reference's bearing rate at e1_n in units of w_max (docs/safe_law.md, 3.5)")
+    "reference's bearing rate at e1_n in units of w_max (docs/safe_law.md, 3.5)")             \
+  X(double, standoff_heading_jitter, 0.02, ranges::positive, "rad",                             \
+    "safe law: beta_2, the heading jitter the stand-off accepts from position noise: e1_n is at " \
+    "least position_noise / standoff_heading_jitter (docs/safe_law.md, 3.5)")
 // clang-format on
 
 //! Controller parameters: a plain struct generated from SAFETRACK_CONTROLLER_PARAMS (see the

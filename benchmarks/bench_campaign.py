@@ -5,13 +5,15 @@
 
 1. sensed vs clean simulate(): the paper scenario (robust preset, 300 s at 1 ms) with noise
    2 mm / 0.2 deg and a 3-step delay against the clean run, fastest of 9 interleaved (target:
-   within 10 %);
-2. engine overhead: N runs of `static` timed as bare simulate() calls in one process and split
-   over two plain processes (what the cores give without any engine), against the same runs
-   through the campaign (sampling, metrics, pool, parquet) with 1 and 2 local workers, fastest
-   of R interleaved rounds: overhead = wall(2 workers) / wall(bare, 2 processes) - 1 (target
-   <= 5 %), speed-up wall(1) / wall(2) (target >= 1.8); the CPU time of the 1-worker campaign
-   against the bare runs, and the share of the per-run metrics;
+   within 10 %), both recorded at every step (simulate()'s default) and as a campaign runs
+   them (no record, the metrics reduced during the run);
+2. engine overhead: N runs of `static` timed as bare simulate() calls (the simulation alone: no
+   record, no metrics) in one process and split over two plain processes (what the cores give
+   without any engine), against the same runs through the campaign (sampling, metrics, pool,
+   parquet) with 1 and 2 local workers, fastest of R interleaved rounds: overhead =
+   wall(2 workers) / wall(bare, 2 processes) - 1 and against sum(bare) / 2 (target <= 5 %),
+   speed-up wall(1) / wall(2) (target >= 1.8); the CPU time of the 1-worker campaign against
+   the bare runs, and the share of the per-run metrics;
 3. dask: per-task overhead of a LocalCluster (2 workers) on empty tasks, and the same N runs
    through --engine dask; what that overhead means for 100 workers;
 4. 1000 runs of `static` with 2 local workers (target <= 180 s).
@@ -28,12 +30,17 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import safetrack as st
 from safetrack import _core
 from safetrack.campaign import CampaignConfig, load_families, run_campaign, sample_run
-from safetrack.campaign.runner import preset_params
+from safetrack.campaign.runner import metrics_options, preset_params
+
+#: record_every of the bare runs: row 0 only (the simulation without its time series, as a
+#: campaign runs it)
+NO_RECORD = 2**62
 
 #: Every figure runs this preset, bare and through the campaign alike (the campaign's default
 #: is safe; the engine's cost does not depend on the law, and the earlier figures were robust's).
@@ -53,27 +60,32 @@ def bench_sensing() -> None:
     sc = st.scenarios.get_scenario("paper", preset=PRESET)
     args = (sc.params, sc.reference, sc.obstacles, sc.initial_pose)
     sp = _core.SensorParams(position_std=0.002, heading_std=0.0035, delay_steps=3, seed=1)
+    mo = _core.RunMetricsOptions(u_max=3.0, w_max=2.0)
+    forms: dict[str, dict[str, Any]] = {"recorded at every step": {},
+             "as a campaign runs it (no record, metrics during the run)":
+                 {"record_every": NO_RECORD, "run_metrics": mo}}
+    for name, kw in forms.items():
+        def clean(kw: dict[str, Any] = kw) -> None:
+            _core.simulate(*args, t_final=300.0, dt=1e-3, stop_on=0, **kw)
 
-    def clean() -> None:
-        _core.simulate(*args, t_final=300.0, dt=1e-3, stop_on=0)
+        def sensed(kw: dict[str, Any] = kw) -> None:
+            _core.simulate(*args, t_final=300.0, dt=1e-3, stop_on=0, sensing=sp, **kw)
 
-    def sensed() -> None:
-        _core.simulate(*args, t_final=300.0, dt=1e-3, stop_on=0, sensing=sp)
-
-    # interleaved, to share the machine's load between the two; the fastest of 9 each (the
-    # least disturbed run: a single run's time on this VM varies by +-10 %)
-    tc, ts = [], []
-    for _ in range(9):
-        tc.append(_median_time(clean, 1))
-        ts.append(_median_time(sensed, 1))
-    c, s = min(tc), min(ts)
-    print(f"[sensing] simulate() paper/robust 300 s at 1 ms (300,000 steps, stop_on=0): clean "
-          f"{c:.3f} s, sensed (2 mm / 0.2 deg, delay 3 steps) {s:.3f} s: {100 * (s / c - 1):+.1f} "
-          "% (target <= +10 %)")
+        # interleaved, to share the machine's load between the two; the fastest of 9 each (the
+        # least disturbed run: a single run's time on this VM varies by +-10 %)
+        tc, ts = [], []
+        for _ in range(9):
+            tc.append(_median_time(clean, 1))
+            ts.append(_median_time(sensed, 1))
+        c, s = min(tc), min(ts)
+        print(f"[sensing] simulate() paper/robust 300 s at 1 ms (300,000 steps, stop_on=0), "
+              f"{name}: clean {c:.3f} s, sensed (2 mm / 0.2 deg, delay 3 steps) {s:.3f} s: "
+              f"{100 * (s / c - 1):+.1f} % (target <= +10 %)")
 
 
 def bare_times(n: int, start: int = 0, step: int = 1) -> list[float]:
-    """simulate() alone (no sampling, metrics or engine) of runs start, start + step, ..."""
+    """simulate() alone (no sampling, record, metrics or engine) of runs start, start + step,
+    ..."""
     fam = load_families("static")[0]
     times = []
     for i in range(start, n, step):
@@ -83,7 +95,8 @@ def bare_times(n: int, start: int = 0, step: int = 1) -> list[float]:
         t = time.perf_counter()
         try:
             _core.simulate(params, spec.reference(), obs, list(spec.initial_pose),
-                           t_final=spec.duration, dt=spec.dt, sensing=spec.sensor())
+                           t_final=spec.duration, dt=spec.dt, sensing=spec.sensor(),
+                           record_every=NO_RECORD)
         except ValueError:
             pass
         times.append(time.perf_counter() - t)
@@ -144,27 +157,30 @@ def bench_cpu(n: int) -> None:
     runs bare and through the campaign, with the per-run metrics cost alone."""
     import resource
 
-    from safetrack.campaign.metrics import run_metrics
-    from safetrack.campaign.runner import RunTask, simulate_task
-
     fam = load_families("static")[0]
-    c0 = time.process_time()
+    bare = rec = met = bare10 = 0.0
     for i in range(n):
         spec = sample_run(fam, 1, i)
         params = preset_params(spec.scale, PRESET)
-        _core.simulate(params, spec.reference(), [o.to_core() for o in spec.obstacles],
-                       list(spec.initial_pose), t_final=spec.duration, dt=spec.dt)
-    bare = time.process_time() - c0
-    sim_cpu = met_cpu = 0.0
-    for i in range(min(n, 10)):
-        c = time.process_time()
-        spec, res, _ = simulate_task(RunTask(fam, 1, i, PRESET))
-        sim_cpu += time.process_time() - c
-        c = time.process_time()
-        run_metrics(res, spec.obstacles, u_max=3.0, w_max=2.0)
-        met_cpu += time.process_time() - c
-    print(f"[cpu] metrics of a static run: {100 * met_cpu / sim_cpu:.1f} % of its simulation "
-          "CPU time (10 runs)")
+        args = (params, spec.reference(), [o.to_core() for o in spec.obstacles],
+                list(spec.initial_pose))
+        kw = {"t_final": spec.duration, "dt": spec.dt}
+        c0 = time.process_time()
+        _core.simulate(*args, **kw, record_every=NO_RECORD)
+        c1 = time.process_time()
+        _core.simulate(*args, **kw, record_every=NO_RECORD,
+                       run_metrics=metrics_options(spec, params))
+        c2 = time.process_time()
+        if i < 10:
+            _core.simulate(*args, **kw)
+            rec += time.process_time() - c2
+            bare10 += c1 - c0
+        bare += c1 - c0
+        met += c2 - c1
+    print(f"[cpu] {n} static runs: the metrics reduced during the run cost "
+          f"{100 * (met / bare - 1):+.1f} % of the simulation CPU time; recording every step "
+          f"(simulate()'s default, what the campaign used to do) costs "
+          f"{100 * (rec / bare10 - 1):+.0f} % (first 10 runs)")
     for workers in (1,):  # a pool's workers are the forkserver's children, not ours
         with tempfile.TemporaryDirectory() as d:
             r0 = resource.getrusage(resource.RUSAGE_CHILDREN)

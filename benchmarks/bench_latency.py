@@ -149,7 +149,7 @@ def summary(a: np.ndarray) -> dict[str, float | None]:
 
 
 def run_rate(rate: float, duration: float, warmup: float, echo_exe: Path,
-             bridge: Path, config: Path) -> dict[str, Any]:
+             bridge: Path, config: Path, bridge_args: tuple[str, ...] = ()) -> dict[str, Any]:
     url = udpm_url(free_udpm_port())
     lc = lcm.LCM(url)
     n_warm = int(round(warmup * rate))
@@ -176,7 +176,8 @@ def run_rate(rate: float, duration: float, warmup: float, echo_exe: Path,
     lc.subscribe("MOCAP_ECHO", on_echo)
     lc.subscribe("CONTROLLER_STATUS", lambda _c, d: statuses.append(d))
     procs = [
-        subprocess.Popen([str(bridge), "--config", str(config), "--lcm-url", url, "--quiet"]),
+        subprocess.Popen([str(bridge), "--config", str(config), "--lcm-url", url, "--quiet",
+                          *bridge_args]),
         subprocess.Popen([str(echo_exe), url, "MOCAP", "MOCAP_ECHO"]),
     ]
     fd = lc.fileno()
@@ -248,18 +249,26 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rates", default="120,1000", help="comma-separated rates [Hz]")
     ap.add_argument("--json", type=Path, default=None, help="also write the figures as JSON")
     ap.add_argument("--check", action="store_true", help="exit 1 when a target is missed")
+    ap.add_argument("--spin-window", type=float, default=None,
+                    help="the bridge's busy-poll window [s] (default: the config's, "
+                         "lcm.spin_window = 0.0005; 0 = never spin)")
     args = ap.parse_args(argv)
     rates = [float(r) for r in args.rates.split(",") if r.strip()]
     sc = get_scenario("experiment")
     config = Path(str(sc.source))
     bridge = bridge_path()
+    bridge_args: tuple[str, ...] = ()
+    if args.spin_window is not None:
+        bridge_args = ("--spin-window", repr(args.spin_window))
     print(f"machine : {machine()}")
-    print(f"bridge  : {bridge} (scenario experiment, preset from its file, on_pose)")
+    print(f"bridge  : {bridge} (scenario experiment, preset from its file, on_pose, spin window "
+          f"{'from the config' if args.spin_window is None else f'{args.spin_window} s'})")
     results = []
     with tempfile.TemporaryDirectory() as tmp:
         echo = build_echo(Path(tmp))
         for rate in rates:
-            results.append(run_rate(rate, args.duration, args.warmup, echo, bridge, config))
+            results.append(run_rate(rate, args.duration, args.warmup, echo, bridge, config,
+                                    bridge_args))
     print(f"\n{'rate':>6} {'frames':>7}  {'bridge: median':>14} {'p99':>6} {'max':>6} {'lost':>5}"
           f"  {'LCM echo: median':>16} {'p99':>6} {'lost':>5}  {'added':>6}  "
           f"{'in bridge: median':>17} {'p99':>6}   [us]")

@@ -54,7 +54,7 @@ void parse_lcm(const io::TomlReader& rd, const toml::node& node, BridgeConfig& c
           {"url", "robot_body", "tracked_obstacles", "mode", "rate_hz", "watchdog_timeout", "preset",
            "method", "reference_source", "reference_timeout", "restart", "after_t_final",
            "velocity_time_constant", "obstacle_timeout", "quaternion_tolerance", "max_bodies",
-           "channels", "channel_prefix", "command_expiry", "time_window", "resync_after",
+           "channels", "channel_prefix", "command_expiry", "time_window", "resync_after", "spin_window",
            "max_speed", "jump_tolerance", "max_input_speed", "arena", "max_obstacle_size"});
   for (auto&& [k, v] : t) {
     const std::string key(k.str());
@@ -94,6 +94,7 @@ void parse_lcm(const io::TomlReader& rd, const toml::node& node, BridgeConfig& c
     } else if (key == "channel_prefix") c.channel_prefix = rd.string(v, kp);
     else if (key == "command_expiry") c.command_expiry = rd.number(v, kp);
     else if (key == "time_window") c.time_window = rd.number(v, kp);
+    else if (key == "spin_window") c.spin_window = rd.number(v, kp);
     else if (key == "resync_after") {
       const std::int64_t n = rd.integer(v, kp);
       if (n < 2 || n > 1000) rd.fail(kp, std::to_string(n) + " is out of range; allowed: [2, 1000]", &v);
@@ -147,6 +148,7 @@ void check_lcm(const io::TomlReader& rd, const BridgeConfig& c) {
   range("reference_timeout", c.reference_timeout, 1e-3, 60.0);
   range("obstacle_timeout", c.obstacle_timeout, 1e-3, 60.0);
   range("time_window", c.time_window, 1e-3, 60.0);
+  range("spin_window", c.spin_window, 0.0, 0.05);
   range("velocity_time_constant", c.velocity_time_constant, 0.0, 60.0);
   range("jump_tolerance", c.jump_tolerance, 0.0, 10.0);
   range("max_input_speed", c.max_input_speed, 1e-3, 10000.0);
@@ -237,6 +239,7 @@ BridgeConfig parse_config_impl(std::string_view text, const std::string& source,
   if (ov.watchdog_timeout) c.watchdog_timeout = *ov.watchdog_timeout;
   if (ov.channel_prefix) c.channel_prefix = *ov.channel_prefix;
   if (ov.time_window) c.time_window = *ov.time_window;
+  if (ov.spin_window) c.spin_window = *ov.spin_window;
   if (!c.channel_prefix.empty())
     for (std::string* ch : {&c.channels.mocap_frame, &c.channels.mocap_pose, &c.channels.obstacles,
                             &c.channels.reference, &c.channels.command, &c.channels.status})
@@ -335,6 +338,7 @@ std::string to_toml(const BridgeConfig& c) {
   for (double v : c.arena) arena.push_back(v);
   lcm.insert("arena", std::move(arena));
   lcm.insert("max_obstacle_size", c.max_obstacle_size);
+  lcm.insert("spin_window", c.spin_window);
   toml::table channels;
   channels.insert("mocap_frame", c.channels.mocap_frame);
   channels.insert("mocap_pose", c.channels.mocap_pose);

@@ -49,10 +49,17 @@
 //!   arena              = [-100, 100, -100, 100]   [m] xmin, xmax, ymin, ymax: positions
 //!                                    (robot, obstacles, reference) outside are rejected
 //!   max_obstacle_size  = 10          [m] bound on a streamed obstacle's radius and margin
+//!   spin_window        = 0.0005      [s] busy-poll (no sleep) from spin_window / 2 before the
+//!                                    next robot pose is due (the last accepted pose's arrival
+//!                                    plus the last interval between two) until spin_window / 2
+//!                                    after: the pose then finds the bridge awake and its cache
+//!                                    warm (a sleeping process takes longer to wake and to
+//!                                    compute, above all at low rates); CPU cost about
+//!                                    spin_window x pose rate (6 % at 120 Hz); 0 = never spin
 //!
 //! Ranges: rate_hz [1, 10000], watchdog_timeout [0.001, 10], command_expiry [0.001, 10],
 //! reference_timeout and obstacle_timeout [0.001, 60], time_window [0.001, 60], resync_after
-//! [2, 1000]; a value outside is a ConfigError naming the key, the value and the range.
+//! [2, 1000], spin_window [0, 0.05]; a value outside is a ConfigError naming the key, the value and the range.
 //!   [lcm.channels]     mocap_frame = "MOCAP", mocap_pose = "MOCAP_POSE",
 //!                      obstacles = "OBSTACLES", reference = "REFERENCE",
 //!                      command = "WHEEL_COMMAND", status = "CONTROLLER_STATUS"
@@ -170,6 +177,7 @@ struct BridgeConfig {
   double max_input_speed = 10.0;  //!< [m/s]
   std::array<double, 4> arena{{-100.0, 100.0, -100.0, 100.0}};  //!< xmin, xmax, ymin, ymax [m]
   double max_obstacle_size = 10.0;  //!< [m]
+  double spin_window = 0.0005;      //!< [s] busy-poll window around the next pose (0: never)
   Channels channels;
 
   std::size_t wheel_count() const {
@@ -188,6 +196,7 @@ struct Overrides {
   std::optional<double> watchdog_timeout;
   std::optional<std::string> channel_prefix;
   std::optional<double> time_window;
+  std::optional<double> spin_window;
 };
 
 //! Parse TOML text; `source` names it in error messages. Throws ConfigError.

@@ -260,6 +260,12 @@ void BridgeCore::on_robot(const wire::BodySample& b, std::int64_t utime, std::in
     }
   }
   pose_source_ = source;
+  {
+    // the arrival interval (steady clock): only a plausible one predicts the next pose
+    const Clock::duration gap = have_pose_ && !tripped_ ? received - last_valid_ : Clock::duration::zero();
+    const auto watchdog = std::chrono::duration<double>(config_.watchdog_timeout);
+    pose_interval_ = gap > Clock::duration::zero() && gap < watchdog ? gap : Clock::duration::zero();
+  }
   pose_.utime = utime;
   pose_.pose = safetrack::Pose{b.position[0], b.position[1], yaw};
   pose_.received = received;
@@ -364,6 +370,11 @@ void BridgeCore::on_reference(const void* data, std::size_t size, Clock::time_po
 }
 
 // ------------------------------------------------------------------------------ timers ---
+
+Clock::time_point BridgeCore::next_pose_due() const noexcept {
+  if (pose_interval_ <= Clock::duration::zero() || tripped_ || !have_pose_) return Clock::time_point::max();
+  return last_valid_ + pose_interval_;
+}
 
 Clock::time_point BridgeCore::next_deadline() const noexcept {
   Clock::time_point d = Clock::time_point::max();

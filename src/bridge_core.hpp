@@ -201,6 +201,10 @@ class BridgeCore {
 
   //! When on_timer must next run (watchdog deadline, fixed-rate or zero-command tick).
   Clock::time_point next_deadline() const noexcept;
+  //! When the next robot pose is due: the last accepted pose's arrival plus the last interval
+  //! between two accepted poses (steady clock); time_point::max() when unknown (fewer than two
+  //! poses, a gap longer than the watchdog, a trip). The loop's busy-poll window is centred on it.
+  Clock::time_point next_pose_due() const noexcept;
   void on_timer(Clock::time_point now) noexcept;
 
   //! Publish the final zero command (shutdown bit) and its status.
@@ -298,6 +302,7 @@ class BridgeCore {
   safetrack::ReferenceSample ref_;
   Clock::time_point next_tick_{};
   Clock::time_point last_valid_{};
+  Clock::duration pose_interval_{};  //!< last interval between two accepted poses (0: unknown)
   std::int64_t alloc_base_ = 0;
 
   // Outgoing messages and their encode buffers (sized once).

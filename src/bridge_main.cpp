@@ -78,6 +78,8 @@ const char* const kUsage =
     "  --rate HZ          fixed-rate / zero-command rate (overrides lcm.rate_hz)\n"
     "  --watchdog S       watchdog timeout in seconds (overrides lcm.watchdog_timeout)\n"
     "  --time-window S    input time window in seconds (overrides lcm.time_window)\n"
+    "  --spin-window S    busy-poll window around the next pose in seconds, 0 = never\n"
+    "                     (overrides lcm.spin_window)\n"
     "  --channel-prefix P prepended to every channel name (overrides lcm.channel_prefix)\n"
     "  --duration S       exit (with a final zero command, status 0) after S seconds\n"
     "  --print-config     print the effective configuration as TOML and exit\n"
@@ -159,6 +161,8 @@ Options parse_args(int argc, char** argv) {
       o.overrides.watchdog_timeout = parse_number(arg, value());
     } else if (arg == "--time-window") {
       o.overrides.time_window = parse_number(arg, value());
+    } else if (arg == "--spin-window") {
+      o.overrides.spin_window = parse_number(arg, value(), true);
     } else if (arg == "--channel-prefix") {
       o.overrides.channel_prefix = value();
     } else if (arg == "--duration") {
@@ -369,6 +373,8 @@ int main(int argc, char** argv) {
   core.reset_allocation_baseline();
 
   pollfd fds[2] = {{lcm_fd, POLLIN, 0}, {g_signal_pipe[0], POLLIN, 0}};
+  const auto spin_half = std::chrono::duration_cast<sb::Clock::duration>(
+      std::chrono::duration<double>(0.5 * config.spin_window));
   int rc = 0;
   while (g_signal == 0) {
     auto now = sb::Clock::now();
@@ -378,7 +384,17 @@ int main(int argc, char** argv) {
       core.on_timer(now);
       continue;
     }
-    const timespec ts = to_timespec(std::min(deadline, end) - now);
+    // Sleep until the next deadline, or until the busy-poll window before the next pose opens;
+    // inside the window poll without sleeping (lcm.spin_window).
+    auto wake = std::min(deadline, end);
+    if (spin_half.count() > 0) {
+      const auto due = core.next_pose_due();
+      if (due != sb::Clock::time_point::max()) {
+        if (now >= due - spin_half && now < due + spin_half) wake = now;
+        else if (now < due - spin_half) wake = std::min(wake, due - spin_half);
+      }
+    }
+    const timespec ts = to_timespec(wake - now);
     fds[0].revents = fds[1].revents = 0;
     const int n = ppoll(fds, 2, &ts, nullptr);
     if (n < 0) {

@@ -3,17 +3,18 @@
 //! A seeded pose sensor for simulate(): Gaussian position and heading noise, a measurement
 //! delay in control steps, and dropped frames (the controller then holds the last pose it
 //! received). Deterministic: the integer stream is xoshiro256** seeded through splitmix64 (the
-//! same on every platform); normal deviates are Marsaglia polar pairs (std::log, std::sqrt), so
-//! a seed gives bit-identical measurements with the same libm.
+//! same on every platform); normal deviates come from a 128-layer ziggurat (std::exp, std::log
+//! on its rare slow paths and in its table), so a seed gives bit-identical measurements with the
+//! same libm.
 //!
 //! Per control step k (t_k = t0 + k dt) the sensor takes frame k of the true pose,
 //!   m_k = (x_k + sx n_kx, y_k + sx n_ky, phi_k + sphi n_kphi),  n ~ N(0, 1) independent,
 //! and delivers frame k - d (d = delay_steps; frames before t0 are frame 0: the robot rests at its
 //! initial pose before the run). With probability p (drop_probability) the delivered frame is
 //! lost and the controller sees the last delivered pose again. Frame 0 (used by reset and by the
-//! first step) is never lost. Every step draws the same numbers whatever is dropped (two
-//! normals if position_std > 0, one if heading_std > 0, one uniform if drop_probability > 0),
-//! so noise and drop pattern do not depend on each other.
+//! first step) is never lost. Every step draws its numbers in the same order whatever is dropped
+//! (two normals if position_std > 0, one if heading_std > 0, then one uniform if
+//! drop_probability > 0), so noise and drop pattern do not depend on each other.
 
 #include <cmath>
 #include <cstdint>
@@ -41,7 +42,6 @@ class Xoshiro256 {
   void seed_with(std::uint64_t seed) {
     std::uint64_t sm = seed;
     for (auto& w : s_) w = splitmix64(sm);
-    has_spare_ = false;
   }
 
   std::uint64_t next() {
@@ -59,30 +59,67 @@ class Xoshiro256 {
   //! Uniform in [0, 1) with 53 random bits.
   double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
 
-  //! Standard normal N(0, 1) (Marsaglia's polar method; the second deviate of each pair is
-  //! kept for the next call).
+  //! Standard normal N(0, 1): the ziggurat method with 128 layers (Marsaglia, Tsang 2000, in
+  //! Doornik's ZIGNOR form, 2005): one 64-bit draw gives the layer (its low 7 bits) and a
+  //! uniform in (-1, 1) (its high 53 bits); 98.8 % of the draws end at one comparison, the rest
+  //! at the layer's wedge test (two exp) or at Marsaglia's exact tail beyond R (two log). Exact
+  //! (no approximation of the density): a rejection method whose acceptance regions cover N(0, 1)
+  //! exactly.
   double normal() {
-    if (has_spare_) {
-      has_spare_ = false;
-      return spare_;
+    const Ziggurat& z = ziggurat();
+    for (;;) {
+      const std::uint64_t bits = next();
+      const unsigned i = static_cast<unsigned>(bits & 0x7F);
+      const double u = static_cast<double>(bits >> 11) * 0x1.0p-52 - 1.0;  // [-1, 1)
+      if (std::abs(u) < z.r[i]) return u * z.x[i];
+      if (i == 0) return tail(u < 0.0);
+      const double x = u * z.x[i];
+      const double f0 = std::exp(-0.5 * (z.x[i] * z.x[i] - x * x));
+      const double f1 = std::exp(-0.5 * (z.x[i + 1] * z.x[i + 1] - x * x));
+      if (f1 + uniform() * (f0 - f1) < 1.0) return x;
     }
-    double a = 0.0, b = 0.0, s = 0.0;
-    do {
-      a = 2.0 * uniform() - 1.0;
-      b = 2.0 * uniform() - 1.0;
-      s = a * a + b * b;
-    } while (s >= 1.0 || s == 0.0);
-    const double f = std::sqrt(-2.0 * std::log(s) / s);
-    spare_ = b * f;
-    has_spare_ = true;
-    return a * f;
   }
 
  private:
   static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+
+  //! Layer edges x[i] (x[0] = V / f(R) the base strip's equivalent width, x[1] = R, x[128] = 0)
+  //! and ratios r[i] = x[i + 1] / x[i], f(x) = exp(-x^2 / 2); each layer has area V.
+  struct Ziggurat {
+    double x[129];
+    double r[128];
+    Ziggurat() {
+      constexpr double R = 3.442619855899;        // start of the tail
+      constexpr double V = 9.91256303526217e-3;   // area of each layer
+      double f = std::exp(-0.5 * R * R);
+      x[0] = V / f;
+      x[1] = R;
+      x[128] = 0.0;
+      for (int i = 2; i < 128; ++i) {
+        x[i] = std::sqrt(-2.0 * std::log(V / x[i - 1] + f));
+        f = std::exp(-0.5 * x[i] * x[i]);
+      }
+      for (int i = 0; i < 128; ++i) r[i] = x[i + 1] / x[i];
+    }
+  };
+  static const Ziggurat& ziggurat() {
+    static const Ziggurat z;  // built once (thread-safe), then read only
+    return z;
+  }
+  //! Uniform in (0, 1]: never 0 (its log is taken).
+  double uniform_open() { return (static_cast<double>(next() >> 11) + 1.0) * 0x1.0p-53; }
+  //! |z| > R from the exact tail (Marsaglia 1964), with the sign asked for.
+  double tail(bool negative) {
+    constexpr double R = 3.442619855899;
+    double x = 0.0, y = 0.0;
+    do {
+      x = std::log(uniform_open()) / R;
+      y = std::log(uniform_open());
+    } while (-2.0 * y < x * x);
+    return negative ? x - R : R - x;
+  }
+
   std::uint64_t s_[4] = {0, 0, 0, 0};
-  double spare_ = 0.0;
-  bool has_spare_ = false;
 };
 
 //! What the sensor does (see the file comment for the exact model).

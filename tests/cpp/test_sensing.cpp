@@ -93,6 +93,34 @@ TEST_CASE("sensor noise: mean, std, independence of x, y, phi") {
   CHECK(std::abs(m4 / N - 3.0) < 5.0 * std::sqrt(96.0 / N));  // Gaussian kurtosis 3
 }
 
+TEST_CASE("normal deviates: the CDF of N(0, 1) at 15 points, the tails beyond the ziggurat's R") {
+  // Counts below each point against Phi(z) within 5 binomial standard errors; z = +-3.6 and
+  // +-4 lie beyond R = 3.44 (the exact tail sampler), 0.3 and 1.9 inside layers' wedges.
+  Xoshiro256 g(st_test::seed() * 104729 + 17);
+  const std::size_t n = st_test::scaled(20, 2000000);
+  const double zs[] = {-4.0, -3.6, -3.0, -2.2, -1.9, -1.0, -0.3, 0.0, 0.3, 1.0, 1.9, 2.2, 3.0,
+                       3.6, 4.0};
+  std::size_t below[15] = {};
+  double lo = 0.0, hi = 0.0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const double z = g.normal();
+    REQUIRE(std::isfinite(z));
+    lo = std::min(lo, z);
+    hi = std::max(hi, z);
+    for (int j = 0; j < 15; ++j) below[j] += z < zs[j];
+  }
+  const double N = static_cast<double>(n);
+  for (int j = 0; j < 15; ++j) {
+    const double p = 0.5 * std::erfc(-zs[j] / std::sqrt(2.0));
+    CAPTURE(zs[j]);
+    CHECK(std::abs(static_cast<double>(below[j]) / N - p) < 5.0 * std::sqrt(p * (1 - p) / N) + 1e-12);
+  }
+  if (n >= 1000000) {  // the tail sampler ran: beyond R on both sides
+    CHECK(lo < -3.6);
+    CHECK(hi > 3.6);
+  }
+}
+
 TEST_CASE("sensor delay: frame k - d exactly, frame 0 before the start") {
   for (int d : {0, 1, 3, 30}) {
     SensorParams sp;

@@ -503,3 +503,29 @@ TEST_CASE("core: the loop allocates nothing after start-up") {
   }
 }
 #endif
+
+TEST_CASE("core: the next pose is due one arrival interval after the last accepted one") {
+  Rig r;
+  const auto none = sb::Clock::time_point::max();
+  CHECK(r.core.next_pose_due() == none);  // no pose yet
+  r.tick_pose(0);
+  CHECK(r.core.next_pose_due() == none);  // one pose: no interval yet
+  r.tick_pose(1);
+  CHECK(r.core.next_pose_due() == r.tr.clock + milliseconds(10));
+  r.advance(milliseconds(7));  // a shorter interval is the new prediction
+  r.send_pose(2);
+  CHECK(r.core.next_pose_due() == r.tr.clock + milliseconds(7));
+  // A rejected pose changes nothing (a NaN position).
+  const auto due = r.core.next_pose_due();
+  r.advance(milliseconds(3));
+  r.send_frame(bt::frame(utime_at(3), {bt::body("robot", utime_at(3), std::nan(""), 0.0, kHalfPi)}));
+  CHECK(r.core.next_pose_due() == due);
+  // A watchdog trip: unknown until two poses arrive again.
+  r.advance(milliseconds(60));
+  REQUIRE(r.core.tripped());
+  CHECK(r.core.next_pose_due() == none);
+  r.send_pose(20);
+  CHECK(r.core.next_pose_due() == none);  // the gap (> watchdog) predicts nothing
+  r.tick_pose(21);
+  CHECK(r.core.next_pose_due() == r.tr.clock + milliseconds(10));
+}

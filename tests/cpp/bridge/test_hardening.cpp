@@ -397,6 +397,8 @@ TEST_CASE("config: every timing setting is bounded, with the named error") {
       {"reference_timeout = 1e300", "lcm.reference_timeout", "[0.001, 60]"},
       {"obstacle_timeout = 0.0", "lcm.obstacle_timeout", "[0.001, 60]"},
       {"time_window = 1e9", "lcm.time_window", "[0.001, 60]"},
+      {"spin_window = 0.1", "lcm.spin_window", "[0, 0.05]"},
+      {"spin_window = -1e-3", "lcm.spin_window", "[0, 0.05]"},
       {"resync_after = 1", "lcm.resync_after", "[2, 1000]"},
       {"max_speed = 1e9", "lcm.max_speed", "[0.001, 1000]"},
       {"max_input_speed = -1.0", "lcm.max_input_speed", "[0.001, 10000]"},
@@ -424,11 +426,17 @@ TEST_CASE("config: every timing setting is bounded, with the named error") {
   CHECK(d.channels.mocap_frame == "R1_MOCAP");
   CHECK(d.channels.command == "R1_WHEEL_COMMAND");
   CHECK(d.channels.status == "R1_CONTROLLER_STATUS");
+  CHECK(d.spin_window == 0.0005);
+  CHECK(bt::config("spin_window = 0.0").spin_window == 0.0);
+  sb::Overrides spin;
+  spin.spin_window = 0.002;
+  CHECK(sb::parse_config(bt::scenario_toml(), "t.toml", spin).spin_window == 0.002);
   // And the printed configuration loads again to the same values.
   const auto again = sb::parse_config(sb::to_toml(d), "again.toml");
   CHECK(again.channels.command == "R1_WHEEL_COMMAND");
   CHECK(again.command_expiry == d.command_expiry);
   CHECK(again.arena == d.arena);
+  CHECK(again.spin_window == d.spin_window);
 }
 
 TEST_CASE("arrival_time: LCM's wall-clock receive stamp on the steady clock") {

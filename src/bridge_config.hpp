@@ -54,8 +54,9 @@
 //!                                    plus the last interval between two) until spin_window / 2
 //!                                    after: the pose then finds the bridge awake and its cache
 //!                                    warm (a sleeping process takes longer to wake and to
-//!                                    compute, above all at low rates); CPU cost about
-//!                                    spin_window x pose rate (6 % at 120 Hz); 0 = never spin
+//!                                    compute, above all at low rates); at most a tenth of
+//!                                    the pose period, so the CPU cost is at most 10 % (6 % at
+//!                                    120 Hz); 0 = never spin
 //!
 //! Ranges: rate_hz [1, 10000], watchdog_timeout [0.001, 10], command_expiry [0.001, 10],
 //! reference_timeout and obstacle_timeout [0.001, 60], time_window [0.001, 60], resync_after

@@ -205,6 +205,8 @@ class BridgeCore {
   //! between two accepted poses (steady clock); time_point::max() when unknown (fewer than two
   //! poses, a gap longer than the watchdog, a trip). The loop's busy-poll window is centred on it.
   Clock::time_point next_pose_due() const noexcept;
+  //! The last interval between two accepted robot poses (steady clock; zero when unknown).
+  Clock::duration pose_interval() const noexcept { return pose_interval_; }
   void on_timer(Clock::time_point now) noexcept;
 
   //! Publish the final zero command (shutdown bit) and its status.

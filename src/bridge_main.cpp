@@ -390,8 +390,10 @@ int main(int argc, char** argv) {
     if (spin_half.count() > 0) {
       const auto due = core.next_pose_due();
       if (due != sb::Clock::time_point::max()) {
-        if (now >= due - spin_half && now < due + spin_half) wake = now;
-        else if (now < due - spin_half) wake = std::min(wake, due - spin_half);
+        // at most a tenth of the pose period spent spinning (1 kHz: 0.1 ms around each pose)
+        const auto half = std::min(spin_half, core.pose_interval() / 20);
+        if (now >= due - half && now < due + half) wake = now;
+        else if (now < due - half) wake = std::min(wake, due - half);
       }
     }
     const timespec ts = to_timespec(wake - now);

@@ -512,6 +512,7 @@ TEST_CASE("core: the next pose is due one arrival interval after the last accept
   CHECK(r.core.next_pose_due() == none);  // one pose: no interval yet
   r.tick_pose(1);
   CHECK(r.core.next_pose_due() == r.tr.clock + milliseconds(10));
+  CHECK(r.core.pose_interval() == milliseconds(10));
   r.advance(milliseconds(7));  // a shorter interval is the new prediction
   r.send_pose(2);
   CHECK(r.core.next_pose_due() == r.tr.clock + milliseconds(7));

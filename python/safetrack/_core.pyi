@@ -407,6 +407,7 @@ class ControllerParams:
         typing.Any,
         typing.Any,
         typing.Any,
+        typing.Any,
     ]: ...
     def __init__(
         self,
@@ -440,6 +441,7 @@ class ControllerParams:
         heading_noise: typing.SupportsFloat | typing.SupportsIndex = 0.0,
         sensing_delay: typing.SupportsFloat | typing.SupportsIndex = 0.0,
         standoff_rate_ratio: typing.SupportsFloat | typing.SupportsIndex = 1.0,
+        standoff_heading_jitter: typing.SupportsFloat | typing.SupportsIndex = 0.02,
     ) -> None:
         """
         Create parameters; every field is a keyword argument with the C++ default (not validated here).
@@ -580,6 +582,15 @@ class ControllerParams:
         """
     @sensing_delay.setter
     def sensing_delay(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def standoff_heading_jitter(self) -> float:
+        """
+        safe law: beta_2, the heading jitter the stand-off accepts from position noise: e1_n is at least position_noise / standoff_heading_jitter (docs/safe_law.md, 3.5) [rad]; in (0, inf)
+        """
+    @standoff_heading_jitter.setter
+    def standoff_heading_jitter(
+        self, value: typing.SupportsFloat | typing.SupportsIndex
+    ) -> None: ...
     @property
     def standoff_rate_ratio(self) -> float:
         """

@@ -46,6 +46,7 @@ ControllerParams safe_params() {
   p.beta_ratio = 0.25;
   p.surge_weight = 1e4;
   p.standoff_rate_ratio = 2.0;
+  p.standoff_heading_jitter = 0.05;
   p.u_max = 3.0;
   p.w_max = 2.0;
   return p;
@@ -215,6 +216,50 @@ TEST_CASE("safe law: reset accepts every start with e1(0) >= e1_min and any head
   paper.reset(0.0, Pose{-10, -8, kPi / 2}, rs);
   CHECK(paper.performance(0).rho_0 == 13.0);
   CHECK(paper.performance(1).mu == 0.2);
+}
+
+TEST_CASE("safe law: noise-sized funnels: e1_n and w2 at reset equal hand-computed values (3.5)") {
+  // e1_n = max(perf_1.rho_inf / 2, k sigma_p, sigma_p / beta_2, |p_d'| / (n_w w_max)), rho_1inf =
+  // 2 e1_n; w2 = k (sigma_phi + sigma_p / (e1_n - k sigma_p)) + t_d w_max, rho_2inf = max(perf_2
+  // .rho_inf, w2); k = 6, the safe preset: rho_1inf 0.2, rho_2inf 0.1, n_w = 2, w_max = 2,
+  // beta_2 = standoff_heading_jitter = 0.05 (0.02: the library default).
+  struct Case {
+    double speed, sp, sh, td, beta2, e1n, w2;
+  };
+  const double deg = kPi / 180.0;
+  const Case cases[] = {
+      {0.5, 0.0, 0.0, 0.0, 0.05, 0.125, 0.1},  // no noise: the bearing-rate term, perf_2's band
+      // 10 mm / 1 deg: sigma_p / beta_2 = 0.2 m; 6 (1 deg + 0.01 / 0.14) = 0.53329 rad
+      {0.5, 0.01, 1.0 * deg, 0.0, 0.05, 0.2, 6.0 * (1.0 * deg + 0.01 / 0.14)},
+      // the same with beta_2 = 0.02: e1_n = 0.5 m, 6 (1 deg + 0.01 / 0.44) = 0.24108 rad
+      {0.5, 0.01, 1.0 * deg, 0.0, 0.02, 0.5, 6.0 * (1.0 * deg + 0.01 / 0.44)},
+      // 2 mm / 0.2 deg and 30 ms: e1_n = 0.125 m (2 mm / 0.05 = 0.04 m is below it), w2 =
+      // 6 (0.2 deg + 0.002 / 0.113) + 0.03 * 2 = 0.18714 rad
+      {0.5, 0.002, 0.2 * deg, 0.03, 0.05, 0.125, 6.0 * (0.2 * deg + 0.002 / 0.113) + 0.06},
+      // a slow reference: the floor 0.1 m, or the noise term 0.2 m
+      {0.1, 0.0, 0.0, 0.0, 0.05, 0.1, 0.1},
+      {0.1, 0.01, 1.0 * deg, 0.0, 0.05, 0.2, 6.0 * (1.0 * deg + 0.01 / 0.14)},
+  };
+  CHECK(std::abs(cases[1].w2 - 0.5332911836910883) < 1e-12);
+  CHECK(std::abs(cases[2].w2 - 0.24108339148329613) < 1e-12);
+  CHECK(std::abs(cases[3].w2 - 0.18713864128941868) < 1e-12);
+  for (const Case& c : cases) {
+    ControllerParams P = safe_params();
+    P.position_noise = c.sp;
+    P.heading_noise = c.sh;
+    P.sensing_delay = c.td;
+    P.standoff_heading_jitter = c.beta2;
+    Controller ctl(P);
+    const Line ref{Vec2(0.0, 0.0), Vec2(c.speed, 0.0)};
+    ctl.reset(0.0, Pose{-3.0, -4.0, 0.3}, ref.sample(0.0));
+    INFO("speed " << c.speed << " sigma_p " << c.sp << " beta_2 " << c.beta2);
+    CHECK(std::abs(ctl.performance(0).rho_inf - 2.0 * c.e1n) < 1e-12);
+    CHECK(std::abs(ctl.performance(1).rho_inf - c.w2) < 1e-12);
+  }
+  // The field is validated like every other: beta_2 <= 0 is refused.
+  ControllerParams bad = safe_params();
+  bad.standoff_heading_jitter = 0.0;
+  CHECK_THROWS_AS(Controller{bad}, std::invalid_argument);
 }
 
 namespace {

@@ -215,12 +215,16 @@ def bench_dask(n: int, tasks: int, mean_run: float) -> None:
     l2 = campaign_wall(n, 2, "local")
     print(f"[dask] {n} runs of static, 2 workers: dask {w:.2f} s vs local {l2:.2f} s "
           f"(cluster start included: {w - l2:+.2f} s)")
+    from safetrack.campaign.runner import MAX_CHUNK
+
     rate = 100 / mean_run
-    print(f"[dask] 100 workers at {1000 * mean_run:.0f} ms per run (measured above) need "
-          f"{rate:.0f} tasks/s from the scheduler; at {1000 * per:.2f} ms per task it serves "
-          f"~{1 / per:.0f}/s: "
-          f"{'enough' if 1 / per >= rate else 'the scheduler limits'}; per-run overhead "
-          f"{100 * per / mean_run:.1f} % of a run")
+    print(f"[dask] 100 workers at {1000 * mean_run:.0f} ms per run (measured above), one run per "
+          f"task, would need {rate:.0f} tasks/s from the scheduler; at {1000 * per:.2f} ms per "
+          f"task it serves ~{1 / per:.0f}/s: "
+          f"{'enough' if 1 / per >= rate else 'the scheduler would limit'}. The engine sends "
+          f"chunks of up to {MAX_CHUNK} runs (at least 4 chunks per worker): at {MAX_CHUNK} "
+          f"runs per task {rate / MAX_CHUNK:.0f} tasks/s, the scheduler's cost "
+          f"{100 * per / (MAX_CHUNK * mean_run):.2f} % of a run")
 
 
 def bench_1000(n: int) -> None:

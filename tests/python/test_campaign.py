@@ -398,3 +398,17 @@ def test_cli_missing_dask_says_how_to_install(monkeypatch: pytest.MonkeyPatch, t
 
 def test_campaign_error_is_a_value_error() -> None:
     assert issubclass(CampaignError, ValueError) and issubclass(FamilyError, ValueError)
+
+
+def test_dask_chunks_hold_several_runs_and_balance_the_workers() -> None:
+    from safetrack.campaign.runner import MAX_CHUNK, chunk_size
+
+    assert chunk_size(20, 2) == 2  # the CI campaign: 10 tasks for 2 workers
+    assert chunk_size(2800, 100) == 7  # 400 tasks: 4 per worker
+    assert chunk_size(100_000, 10) == MAX_CHUNK
+    assert chunk_size(3, 8) == 1
+    assert chunk_size(0, 2) == 1
+    for n, w in ((1, 1), (7, 2), (1000, 3), (5, 100)):
+        size = chunk_size(n, w)
+        assert 1 <= size <= MAX_CHUNK
+        assert -(-n // size) >= min(n, 4 * w) or size == MAX_CHUNK or size == 1

@@ -239,6 +239,26 @@ def require_dask() -> None:
             "pip install safetrack[cluster]")
 
 
+#: At most this many runs per dask task (a chunk's rows arrive together: progress and Ctrl-C
+#: act on whole chunks).
+MAX_CHUNK = 16
+
+
+def chunk_size(n_tasks: int, n_workers: int) -> int:
+    """Runs per dask task: the scheduler costs about 2 ms per task (docs/campaigns.md), a few
+    percent of a run, and one scheduler serves some 500 tasks/s, fewer than 100 workers ask for
+    at one run per task. So the runs go in chunks: at least 4 chunks per worker (the
+    last chunks balance the load), at most MAX_CHUNK runs each."""
+    if n_tasks <= 0:
+        return 1
+    return max(1, min(MAX_CHUNK, n_tasks // (4 * max(1, n_workers))))
+
+
+def execute_chunk(tasks: Sequence[RunTask]) -> list[dict[str, Any]]:
+    """The rows of several runs, in one task (the dask engine's unit of work)."""
+    return [execute(t) for t in tasks]
+
+
 def _dask(tasks: Sequence[RunTask], workers: int,
           scheduler: str | None) -> Iterator[dict[str, Any]]:
     require_dask()
@@ -256,10 +276,13 @@ def _dask(tasks: Sequence[RunTask], workers: int,
             cluster.close()  # no cluster left behind when the client cannot connect
             raise
     try:
-        futures = client.map(execute, list(tasks), pure=False)
+        n_workers = sum(client.nthreads().values()) or workers
+        size = chunk_size(len(tasks), n_workers)
+        chunks = [list(tasks[i:i + size]) for i in range(0, len(tasks), size)]
+        futures = client.map(execute_chunk, chunks, pure=False)
         try:
             for f in as_completed(futures):
-                yield f.result()
+                yield from f.result()
         finally:
             client.cancel(futures)
     finally:

@@ -412,3 +412,35 @@ def test_dask_chunks_hold_several_runs_and_balance_the_workers() -> None:
         size = chunk_size(n, w)
         assert 1 <= size <= MAX_CHUNK
         assert -(-n // size) >= min(n, 4 * w) or size == MAX_CHUNK or size == 1
+
+
+def test_report_sets_the_presets_side_by_side(family_files: list[str], tmp_path: Path) -> None:
+    """REPORT.md: every preset run into the same --out, on the same layouts, with its rates
+    recomputed from runs.parquet."""
+    from safetrack.campaign.metrics import wilson
+
+    out = tmp_path / "both"
+    run_campaign(_cfg(family_files, out, preset="robust"))
+    res = run_campaign(_cfg(family_files, out, preset="safe"))
+    assert out / "REPORT.md" in res.files
+    text = (out / "REPORT.md").read_text(encoding="utf-8")
+    rows = [ln.split(" | ") for ln in text.splitlines()
+            if ln.startswith("| ci") and "---" not in ln]
+    df = _content(out)
+    labels = list(dict.fromkeys(df.sort_values("id")["family"]))
+    assert len(labels) >= 2
+    assert len(rows) == 2 * len(labels)  # every family label x both presets, in that order
+    assert [r[1] for r in rows] == ["robust", "safe"] * len(labels)
+    for r in rows:
+        label, preset, n = r[0].lstrip("| "), r[1], int(r[2])
+        g = df[(df["family"] == label) & (df["preset"] == preset)]
+        assert n == len(g) > 0
+        k = int(g["completed"].sum())
+        w = wilson(k, n)
+        assert r[3] == f"{100 * w['rate']:.1f} % [{100 * w['lo']:.1f}-{100 * w['hi']:.1f}]"
+        refused = int((g["failure_kind"] == "refused").sum())
+        assert r[7].startswith(f"{100 * refused / n:.1f} %")
+    # the refusals of cistarts are robust's, not safe's (safe accepts every start)
+    starts = {r[1]: r for r in rows if r[0].lstrip("| ").startswith("cistarts")}
+    assert starts["safe"][7].startswith("0.0 %")
+    assert not starts["robust"][7].startswith("0.0 %")

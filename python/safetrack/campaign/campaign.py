@@ -8,6 +8,7 @@
   "collision", "funnel_exit", "limits" (each {"rate", "lo", "hi"}, Wilson 95 %),
   "clearance_median", "clearance_worst", "mean_e1_median", "lag_per_obstacle_median"}}}``;
 - ``SUMMARY.md``: the same tables, failure kinds, the worst runs and the command rerunning each;
+- ``REPORT.md``: every preset in runs.parquet side by side on the same layouts;
 - ``clearance.png``, ``failures.png``, ``tracking.png``, ``worst_runs.png``.
 
 Rerunning into the same directory skips the runs already there (same id and preset), so an
@@ -264,6 +265,10 @@ def run_campaign(cfg: CampaignConfig) -> CampaignResult:
     md = summary_markdown(df, summary, order, cfg, worst, commands)
     (out / "SUMMARY.md").write_text(md, encoding="utf-8")
     files.append(out / "SUMMARY.md")
+    ids = {t.run_id for t in tasks}
+    everyone = pd.DataFrame([r for (_p, rid), r in rows.items() if rid in ids])
+    (out / "REPORT.md").write_text(report_markdown(everyone, order, cfg), encoding="utf-8")
+    files.append(out / "REPORT.md")
     res.files = files
     res.wall_time = time.monotonic() - t_start
     return res
@@ -388,6 +393,63 @@ def summary_markdown(df: Any, summary: dict[str, Any], order: Sequence[str],
                     if r["failure_kind"] else "none")
             lines.append(f"| {rid} | {fail} | {_num(r['clearance_min'])} | "
                          f"{_num(r['peak_e1'], '.2f')} | `{commands[rid]}` |")
+    return "\n".join(lines) + "\n"
+
+
+#: Presets first in this order in REPORT.md (others follow alphabetically).
+_PRESET_ORDER = ("paper", "robust", "safe")
+#: A run "parks" (report column): its final e1 above this many length scales (2 m at the
+#: paper's scale, 0.2 m at the lab's), the robot left behind on a safe circle.
+PARKED_E1 = 2.0
+
+
+def _preset_key(p: str) -> tuple[int, str]:
+    return (_PRESET_ORDER.index(p) if p in _PRESET_ORDER else len(_PRESET_ORDER), p)
+
+
+def report_markdown(all_rows: Any, order: Sequence[str], cfg: CampaignConfig) -> str:
+    """REPORT.md: every preset whose runs of these families are in runs.parquet, side by side
+    (the same layouts: a run id names one layout whatever the preset). Rates in % with Wilson
+    95 % intervals."""
+    from .runner import LENGTH_SCALE
+
+    presets = sorted({str(p) for p in all_rows["preset"]}, key=_preset_key)
+    lines = [
+        "# Campaign report: presets side by side",
+        "",
+        f"Families: {', '.join(order)}; seed {cfg.seed}; the presets whose runs of these layouts "
+        f"are in runs.parquet ({', '.join(presets)}; a campaign into the same --out with another "
+        "--preset adds its rows). Rates in % with Wilson 95 % intervals; definitions in "
+        "docs/campaigns.md. unsafe > 1 mm: the true pose more than 1 mm inside a safe disc at "
+        "some step; funnel exit: a true error outside its flexible band; infeasible: runs with a "
+        "`filter_infeasible` step (never counted as completed); mean e1: the run's mean |e1| "
+        f"after 20 s, median over the runs [m]; parked: final e1 above {PARKED_E1:g} m x the "
+        "family's length scale (paper 1, lab 0.1).",
+        "",
+        "| family | preset | n | completed | unsafe > 1 mm | collision | funnel exit | refused | "
+        "infeasible | parked | mean e1 median |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for label in order:
+        fam = all_rows[all_rows["family"] == label]
+        for preset in presets:
+            g = fam[fam["preset"] == preset]
+            n = int(len(g))
+            if n == 0:
+                continue
+            scale = LENGTH_SCALE.get(str(g["scale"].iloc[0]), 1.0) if "scale" in g else 1.0
+            counts = [
+                g["completed"].astype(bool).sum(),
+                (g["clearance_min"].fillna(np.inf) < -0.001).sum(),
+                g["collision"].astype(bool).sum(),
+                g["funnel_exit"].astype(bool).sum(),
+                (g["failure_kind"] == "refused").sum(),
+                (g["infeasible_steps"] > 0).sum(),
+                (g["final_e1"].fillna(-np.inf) > PARKED_E1 * scale).sum(),
+            ]
+            lines.append(f"| {label} | {preset} | {n} | "
+                         + " | ".join(_pct(wilson(int(k), n)) for k in counts)
+                         + f" | {_num(_median(g['mean_e1']))} |")
     return "\n".join(lines) + "\n"
 
 

@@ -66,52 +66,18 @@ std::vector<T> from_array(const py::handle& h, std::size_t expected, const char*
 //! RunMetrics as the dict _core.run_metrics returns (and SimulationResult.run_metrics).
 py::dict metrics_dict(const safetrack::RunMetrics& x) {
   py::dict d;
-  d["min_distance"] = x.min_distance;
-  d["first_unsafe"] = x.first_unsafe;
-  d["first_collision"] = x.first_collision;
-  d["e1_margin"] = x.e1_margin;
-  d["e2_margin"] = x.e2_margin;
-  d["e1_margin_measured"] = x.e1_margin_measured;
-  d["e2_margin_measured"] = x.e2_margin_measured;
-  d["first_funnel_exit"] = x.first_funnel_exit;
-  d["funnel_exit_measured"] = x.funnel_exit_measured;
-  d["infeasible_steps"] = x.infeasible_steps;
-  d["filter_active_steps"] = x.filter_active_steps;
-  d["first_infeasible"] = x.first_infeasible;
-  d["u_abs_max"] = x.u_abs_max;
-  d["w_abs_max"] = x.w_abs_max;
-  d["wheel_speed_max"] = x.wheel_speed_max;
-  d["first_limits"] = x.first_limits;
-  d["mean_e1"] = x.mean_e1;
-  d["peak_e1"] = x.peak_e1;
-  d["lag_time"] = x.lag_time;
-  d["final_e1"] = x.final_e1;
+#define SAFETRACK_METRIC_TO_PY_(type, name, init, doc) d[#name] = x.name;
+  SAFETRACK_RUN_METRICS_FIELDS(SAFETRACK_METRIC_TO_PY_)
+#undef SAFETRACK_METRIC_TO_PY_
   return d;
 }
 
 //! The inverse of metrics_dict (pickling).
 safetrack::RunMetrics metrics_from_dict(const py::dict& d) {
   safetrack::RunMetrics x;
-  x.min_distance = d["min_distance"].cast<std::vector<double>>();
-  x.first_unsafe = d["first_unsafe"].cast<std::vector<double>>();
-  x.first_collision = d["first_collision"].cast<std::vector<double>>();
-  x.e1_margin = d["e1_margin"].cast<double>();
-  x.e2_margin = d["e2_margin"].cast<double>();
-  x.e1_margin_measured = d["e1_margin_measured"].cast<double>();
-  x.e2_margin_measured = d["e2_margin_measured"].cast<double>();
-  x.first_funnel_exit = d["first_funnel_exit"].cast<double>();
-  x.funnel_exit_measured = d["funnel_exit_measured"].cast<bool>();
-  x.infeasible_steps = d["infeasible_steps"].cast<std::size_t>();
-  x.filter_active_steps = d["filter_active_steps"].cast<std::size_t>();
-  x.first_infeasible = d["first_infeasible"].cast<double>();
-  x.u_abs_max = d["u_abs_max"].cast<double>();
-  x.w_abs_max = d["w_abs_max"].cast<double>();
-  x.wheel_speed_max = d["wheel_speed_max"].cast<double>();
-  x.first_limits = d["first_limits"].cast<double>();
-  x.mean_e1 = d["mean_e1"].cast<double>();
-  x.peak_e1 = d["peak_e1"].cast<double>();
-  x.lag_time = d["lag_time"].cast<double>();
-  x.final_e1 = d["final_e1"].cast<double>();
+#define SAFETRACK_METRIC_FROM_PY_(type, name, init, doc) x.name = d[#name].cast<type>();
+  SAFETRACK_RUN_METRICS_FIELDS(SAFETRACK_METRIC_FROM_PY_)
+#undef SAFETRACK_METRIC_FROM_PY_
   return x;
 }
 

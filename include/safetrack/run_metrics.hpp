@@ -37,24 +37,38 @@ struct RunMetricsOptions {
   double max_wheel_speed = std::numeric_limits<double>::infinity();  //!< [rad/s]
 };
 
-//! NaN marks "never" (a time) or "no value" (no row, no bounds).
+// clang-format off
+//! The fields of RunMetrics, declared once: X(type, name, initial value, doc). They generate the
+//! struct and its Python dict (bindings/wrap_simulate.cpp). NaN marks "never" (a time) or "no
+//! value" (no row, no bounds).
+#define SAFETRACK_RUN_METRICS_FIELDS(X)                                                           \
+  X(std::vector<double>, min_distance, {}, "per obstacle: min true |p - p_o| [m]")                \
+  X(std::vector<double>, first_unsafe, {}, "per obstacle: first t with |p - p_o| < R_o + rho_o") \
+  X(std::vector<double>, first_collision, {}, "per obstacle: first t with |p - p_o| < R_o")      \
+  X(double, e1_margin, NAN, "1 - max |q| of the true e1 (NaN rows skipped)")                      \
+  X(double, e2_margin, NAN, "1 - max |q| of the true e2 (NaN rows skipped)")                      \
+  X(double, e1_margin_measured, NAN, "the same for the measured e1")                              \
+  X(double, e2_margin_measured, NAN, "the same for the measured e2")                              \
+  X(double, first_funnel_exit, NAN, "first t with |q| >= 1 for e1 or e2 (true errors)")          \
+  X(bool, funnel_exit_measured, false, "|q| >= 1 at some row (measured errors)")                  \
+  X(std::size_t, infeasible_steps, 0, "rows with status::filter_infeasible")                      \
+  X(std::size_t, filter_active_steps, 0, "rows with status::filter_active")                       \
+  X(double, first_infeasible, NAN, "first t with status::filter_infeasible")                      \
+  X(double, u_abs_max, NAN, "max |u| [m/s]")                                                      \
+  X(double, w_abs_max, NAN, "max |w| [rad/s]")                                                    \
+  X(double, wheel_speed_max, NAN, "max wheel speed [rad/s] (with wheels)")                        \
+  X(double, first_limits, NAN, "first t over a limit or with a non-finite command")               \
+  X(double, mean_e1, NAN, "mean |e1| over t >= transient [m]")                                    \
+  X(double, peak_e1, NAN, "max e1 over t >= transient [m]")                                       \
+  X(double, lag_time, NAN, "(rows with e1 > lag_e1, filter inactive) * dt [s]")                   \
+  X(double, final_e1, NAN, "e1 of the last row [m]")
+// clang-format on
+
+//! The figures of one run (SAFETRACK_RUN_METRICS_FIELDS).
 struct RunMetrics {
-  std::vector<double> min_distance;     //!< per obstacle: min true |p - p_o| [m]
-  std::vector<double> first_unsafe;     //!< per obstacle: first t with |p - p_o| < R_o + rho_o
-  std::vector<double> first_collision;  //!< per obstacle: first t with |p - p_o| < R_o
-  double e1_margin = NAN, e2_margin = NAN;  //!< 1 - max |q| (true errors; NaN rows skipped)
-  double e1_margin_measured = NAN, e2_margin_measured = NAN;  //!< the same, measured errors
-  double first_funnel_exit = NAN;       //!< first t with |q| >= 1 for e1 or e2 (true errors)
-  bool funnel_exit_measured = false;    //!< |q| >= 1 at some row (measured errors)
-  std::size_t infeasible_steps = 0;     //!< rows with status::filter_infeasible
-  std::size_t filter_active_steps = 0;  //!< rows with status::filter_active
-  double first_infeasible = NAN;
-  double u_abs_max = NAN, w_abs_max = NAN, wheel_speed_max = NAN;
-  double first_limits = NAN;            //!< first t over a limit or with a non-finite command
-  double mean_e1 = NAN;                 //!< mean |e1| over t >= transient [m]
-  double peak_e1 = NAN;                 //!< max e1 over t >= transient [m]
-  double lag_time = NAN;                //!< (rows with e1 > lag_e1, filter inactive) * dt [s]
-  double final_e1 = NAN;                //!< e1 of the last row [m]
+#define SAFETRACK_RUN_METRICS_MEMBER_(type, name, init, doc) type name = init;
+  SAFETRACK_RUN_METRICS_FIELDS(SAFETRACK_RUN_METRICS_MEMBER_)
+#undef SAFETRACK_RUN_METRICS_MEMBER_
 };
 
 namespace detail {

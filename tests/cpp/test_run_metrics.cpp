@@ -205,15 +205,6 @@ TEST_CASE("run metrics during simulate() equal run_metrics() of the recorded run
       p.tau_max = 2.0;
       p.u_max = variant == 2 ? 1.0 : 3.0;  // 1 m/s cannot follow the reference: a stop
       p.w_max = 2.0;
-      if (method == Method::safe) {  // the safe law's own funnels (test_safe_law.cpp)
-        p.perf_1.rho_inf = 0.2;
-        p.perf_1.mu = 0.2;
-        p.perf_2.rho_inf = 0.1;
-        p.perf_2.mu = 0.2;
-        p.tau_scale = {0.0, 0.0, 0.0, 0.0};
-        p.cos_e2_min = 0.5;
-        p.beta_ratio = 0.25;
-      }
       SimulationOptions opt;
       opt.t_final = 60.0;
       opt.dt = 1e-2;

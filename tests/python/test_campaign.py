@@ -440,6 +440,8 @@ def test_report_sets_the_presets_side_by_side(family_files: list[str], tmp_path:
         assert r[3] == f"{100 * w['rate']:.1f} % [{100 * w['lo']:.1f}-{100 * w['hi']:.1f}]"
         refused = int((g["failure_kind"] == "refused").sum())
         assert r[7].startswith(f"{100 * refused / n:.1f} %")
+        parked = int((g["reached_end"] & (g["final_e1"] > 2.0)).sum())  # paper scale
+        assert r[9].startswith(f"{100 * parked / n:.1f} %")
     # the refusals of cistarts are robust's, not safe's (safe accepts every start)
     starts = {r[1]: r for r in rows if r[0].lstrip("| ").startswith("cistarts")}
     assert starts["safe"][7].startswith("0.0 %")

@@ -398,8 +398,8 @@ def summary_markdown(df: Any, summary: dict[str, Any], order: Sequence[str],
 
 #: Presets first in this order in REPORT.md (others follow alphabetically).
 _PRESET_ORDER = ("paper", "robust", "safe")
-#: A run "parks" (report column): its final e1 above this many length scales (2 m at the
-#: paper's scale, 0.2 m at the lab's), the robot left behind on a safe circle.
+#: A run "parks" (report column): it reaches the end with its final e1 above this many length
+#: scales (2 m at the paper's scale, 0.2 m at the lab's), the robot left behind on a safe circle.
 PARKED_E1 = 2.0
 
 
@@ -423,8 +423,8 @@ def report_markdown(all_rows: Any, order: Sequence[str], cfg: CampaignConfig) ->
         "docs/campaigns.md. unsafe > 1 mm: the true pose more than 1 mm inside a safe disc at "
         "some step; funnel exit: a true error outside its flexible band; infeasible: runs with a "
         "`filter_infeasible` step (never counted as completed); mean e1: the run's mean |e1| "
-        f"after 20 s, median over the runs [m]; parked: final e1 above {PARKED_E1:g} m x the "
-        "family's length scale (paper 1, lab 0.1).",
+        f"after 20 s, median over the runs [m]; parked: reached the end with the final e1 above "
+        f"{PARKED_E1:g} m x the family's length scale (paper 1, lab 0.1).",
         "",
         "| family | preset | n | completed | unsafe > 1 mm | collision | funnel exit | refused | "
         "infeasible | parked | mean e1 median |",
@@ -445,7 +445,8 @@ def report_markdown(all_rows: Any, order: Sequence[str], cfg: CampaignConfig) ->
                 g["funnel_exit"].astype(bool).sum(),
                 (g["failure_kind"] == "refused").sum(),
                 (g["infeasible_steps"] > 0).sum(),
-                (g["final_e1"].fillna(-np.inf) > PARKED_E1 * scale).sum(),
+                (g["reached_end"].astype(bool)
+                 & (g["final_e1"].fillna(-np.inf) > PARKED_E1 * scale)).sum(),
             ]
             lines.append(f"| {label} | {preset} | {n} | "
                          + " | ".join(_pct(wilson(int(k), n)) for k in counts)

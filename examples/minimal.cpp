@@ -1,4 +1,4 @@
-// Minimal closed loop: the paper's reference and obstacles, controller at 1 kHz, unicycle plant.
+// Minimal closed loop: the paper's reference and obstacles, the safe law at 1 kHz, unicycle plant.
 #include <safetrack/safetrack.hpp>
 
 #include <cstdio>
@@ -6,13 +6,15 @@
 
 int main() {
   using namespace safetrack;
-  ControllerParams params;          // the paper's section A values, then the robust preset:
-  params.perf_1.delta_l = 0.2;      // e1 funnel centred off zero (README, "Findings")
-  params.tau_scale = {2.0, 0.0, 1.0, 1.0};  // obstacles widen e1's upper bound and both e2 sides
-  params.iota = 10.0;               // widen from 10 R_o, before the CBF engages
-  params.tau_max = 2.0;             // bounded tau (Lemma 1)
-  params.u_max = 3.0;               // [m/s]
-  params.w_max = 2.0;               // [rad/s]
+  ControllerParams params;            // the shipped `safe` preset (paper.toml; the default):
+  params.method = Method::safe;       // (u, w) filtered together, funnels built at reset
+  params.perf_1.rho_inf = 0.2;        // e1's steady band (the stand-off is derived from it)
+  params.tau_scale = {0.0, 0.0, 0.0, 0.0};  // no tau: the auxiliary system absorbs the filter
+  params.cos_e2_min = 0.5;            // the surge law's heading gate
+  params.surge_weight = 1e4;          // the filter keeps u* before w*
+  params.standoff_rate_ratio = 2.0;   // e1_n >= |p_d'| / (2 w_max)
+  params.u_max = 3.0;                 // [m/s]
+  params.w_max = 2.0;                 // [rad/s]
   Controller controller(params);    // throws std::invalid_argument on a bad parameter
 
   const Sinusoid reference;         // p_d(t) = (0.5 t, -10 sin(0.05 t))

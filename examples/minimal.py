@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import safetrack as st
 
-params = st.ControllerParams(  # the paper's section A values, then the robust preset:
-    perf_1=st.PerformanceParams(rho_0=13.0, rho_inf=0.5, mu=0.2, delta_r=0.6, delta_l=0.2),
-    tau_scale=[2.0, 0.0, 1.0, 1.0], iota=10.0, tau_max=2.0, u_max=3.0, w_max=2.0)
+params = st.ControllerParams(  # the shipped `safe` preset (paper.toml; the default)
+    method=st.Method.safe, perf_1=st.PerformanceParams(rho_0=13.0, rho_inf=0.2, mu=0.2),
+    tau_scale=[0.0, 0.0, 0.0, 0.0], cos_e2_min=0.5, surge_weight=1e4, standoff_rate_ratio=2.0,
+    u_max=3.0, w_max=2.0)
 controller = st.Controller(params)  # ValueError names a bad parameter, its value and range
 
 reference = st.Sinusoid()  # p_d(t) = (0.5 t, -10 sin(0.05 t))

@@ -1,19 +1,21 @@
 """Campaign benchmarks (issue 8 targets); prints the figures.
 
-    .venv/bin/python benchmarks/bench_campaign.py [--runs 1000] [--overhead-runs 100] [--rounds 3]
+    .venv/bin/python benchmarks/bench_campaign.py [--runs 1000] [--overhead-runs 200] [--rounds 3]
         [--dask-tasks 400] [--skip-1000]
 
 1. sensed vs clean simulate(): the paper scenario (robust preset, 300 s at 1 ms) with noise
    2 mm / 0.2 deg and a 3-step delay against the clean run, fastest of 9 interleaved (target:
    within 10 %), both recorded at every step (simulate()'s default) and as a campaign runs
    them (no record, the metrics reduced during the run);
-2. engine overhead: N runs of `static` timed as bare simulate() calls (the simulation alone: no
-   record, no metrics) in one process and split over two plain processes (what the cores give
-   without any engine), against the same runs through the campaign (sampling, metrics, pool,
-   parquet) with 1 and 2 local workers, fastest of R interleaved rounds: overhead =
-   wall(2 workers) / wall(bare, 2 processes) - 1 and against sum(bare) / 2 (target <= 5 %),
-   speed-up wall(1) / wall(2) (target >= 1.8); the CPU time of the 1-worker campaign against
-   the bare runs, and the share of the per-run metrics;
+2. engine overhead: N runs of `static` (default 200) timed as bare simulate() calls (the
+   simulation alone: no record, no metrics) in one process and on two plain processes (the
+   runs split into two halves of equal time), the campaign's rows of the same runs
+   (execute(): sampling, simulation, metrics) on the same two plain processes, and the
+   campaign itself (engine, pool, progress, parquet, summaries) with 1 and 2 local workers,
+   fastest of R interleaved rounds: engine overhead = wall(2 workers) / wall(rows, 2 plain
+   processes) - 1 (target <= 5 %), also against bare simulate(); speed-up wall(1) / wall(2)
+   (target >= 1.8); the fixed cost of a campaign; the CPU time of the 1-worker campaign
+   against the bare runs, and the share of the per-run metrics;
 3. dask: per-task overhead of a LocalCluster (2 workers) on empty tasks, and the same N runs
    through --engine dask; what that overhead means for 100 workers;
 4. 1000 runs of `static` with 2 local workers (target <= 180 s).
@@ -28,7 +30,7 @@ import platform
 import statistics
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -36,7 +38,7 @@ import numpy as np
 import safetrack as st
 from safetrack import _core
 from safetrack.campaign import CampaignConfig, load_families, run_campaign, sample_run
-from safetrack.campaign.runner import metrics_options, preset_params
+from safetrack.campaign.runner import RunTask, execute, metrics_options, preset_params
 
 #: record_every of the bare runs: row 0 only (the simulation without its time series, as a
 #: campaign runs it)
@@ -83,12 +85,11 @@ def bench_sensing() -> None:
               f"{100 * (s / c - 1):+.1f} % (target <= +10 %)")
 
 
-def bare_times(n: int, start: int = 0, step: int = 1) -> list[float]:
-    """simulate() alone (no sampling, record, metrics or engine) of runs start, start + step,
-    ..."""
+def bare_times(indices: Sequence[int]) -> list[float]:
+    """simulate() alone (no sampling, record, metrics or engine) of these runs of static."""
     fam = load_families("static")[0]
     times = []
-    for i in range(start, n, step):
+    for i in indices:
         spec = sample_run(fam, 1, i)
         params = preset_params(spec.scale, PRESET)
         obs = [o.to_core() for o in spec.obstacles]
@@ -103,6 +104,16 @@ def bare_times(n: int, start: int = 0, step: int = 1) -> list[float]:
     return times
 
 
+def execute_times(indices: Sequence[int]) -> float:
+    """The campaign's rows of these runs (sampling, simulation, metrics: execute()) computed in
+    a plain loop, with no engine."""
+    fam = load_families("static")[0]
+    t = time.perf_counter()
+    for i in indices:
+        execute(RunTask(fam, 1, i, PRESET))
+    return time.perf_counter() - t
+
+
 def campaign_wall(n: int, workers: int, engine: str = "local") -> float:
     with tempfile.TemporaryDirectory() as d:
         cfg = CampaignConfig(families=["static"], runs=n, seed=1, out=Path(d), engine=engine,
@@ -113,42 +124,62 @@ def campaign_wall(n: int, workers: int, engine: str = "local") -> float:
         return time.perf_counter() - t
 
 
-def _bare_half(args: tuple[int, int]) -> float:
-    return sum(bare_times(args[0], args[1], 2))
+def balanced_halves(times: Sequence[float]) -> tuple[list[int], list[int]]:
+    """Two index lists of near-equal total time (longest first onto the lighter side): the
+    best static split of the runs over two processes."""
+    halves: tuple[list[int], list[int]] = ([], [])
+    load = [0.0, 0.0]
+    for i in sorted(range(len(times)), key=lambda k: -times[k]):
+        side = 0 if load[0] <= load[1] else 1
+        halves[side].append(i)
+        load[side] += times[i]
+    return halves
 
 
-def bare_two_processes(n: int) -> float:
-    """Wall time of the same n bare simulate() calls split over two plain processes (even and
-    odd indices): what 2 cores give without any engine, memory-bandwidth sharing included."""
+def _bare_sum(indices: list[int]) -> float:
+    return sum(bare_times(indices))
+
+
+def two_processes(fn: Callable[[list[int]], float], halves: tuple[list[int], list[int]]) -> float:
+    """Wall time of fn over the two halves in two plain processes (started before the clock)."""
     import concurrent.futures as cf
     import multiprocessing as mp
 
     with cf.ProcessPoolExecutor(2, mp_context=mp.get_context("forkserver")) as ex:
-        list(ex.map(abs, range(2)))  # start both processes before the clock
+        list(ex.map(abs, range(2)))
+        list(ex.map(execute_times, [[0], [1]]))  # imports and the runner warm in both
         t = time.perf_counter()
-        list(ex.map(_bare_half, [(n, 0), (n, 1)]))
+        list(ex.map(fn, list(halves)))
         return time.perf_counter() - t
 
 
 def bench_engines(n: int, rounds: int) -> float:
     """Wall times, interleaved over `rounds` rounds and the fastest of each kept (this VM's
     speed drifts by +-20 % over minutes, so that back-to-back single timings mislead)."""
-    total = bare2 = w1 = w2 = math.inf
+    first = bare_times(range(n))
+    halves = balanced_halves(first)
+    total = sum(first)
+    bare2 = rows2 = w1 = w2 = fixed = math.inf
     for _ in range(rounds):
-        total = min(total, sum(bare_times(n)))
-        bare2 = min(bare2, bare_two_processes(n))
+        total = min(total, sum(bare_times(range(n))))
+        bare2 = min(bare2, two_processes(_bare_sum, halves))
+        rows2 = min(rows2, two_processes(execute_times, halves))
         w1 = min(w1, campaign_wall(n, 1))
         w2 = min(w2, campaign_wall(n, 2))
+        fixed = min(fixed, campaign_wall(2, 2) - max(first[0], first[1]))
     print(f"[engine] {n} runs of static, fastest of {rounds} interleaved rounds: bare simulate() "
-          f"{total:.2f} s in one process ({1000 * total / n:.0f} ms per run), {bare2:.2f} s "
-          f"split over two plain processes ({total / bare2:.2f}x: what 2 cores give with no "
-          "engine)")
-    print(f"[engine] local, 1 worker: {w1:.2f} s: overhead {100 * (w1 / total - 1):+.1f} % "
-          "(sampling, metrics, parquet; in process)")
-    print(f"[engine] local, 2 workers: {w2:.2f} s: overhead {100 * (w2 / bare2 - 1):+.1f} % "
-          f"over the bare runs on 2 processes (target <= 5 %), {100 * (w2 / (total / 2) - 1):+.1f}"
-          f" % over sum(bare) / 2; speed-up 1 -> 2 workers {w1 / w2:.2f}x (target >= 1.8x; "
-          f"bare: {total / bare2:.2f}x)")
+          f"(no record) {total:.2f} s in one process ({1000 * total / n:.0f} ms per run), "
+          f"{bare2:.2f} s on two plain processes ({total / bare2:.2f}x: what 2 cores give); the "
+          f"campaign's rows (sampling + simulation + metrics, execute()) on two plain processes "
+          f"{rows2:.2f} s ({100 * (rows2 / bare2 - 1):+.1f} %: the work besides the simulation)")
+    print(f"[engine] local, 1 worker: {w1:.2f} s: {100 * (w1 / total - 1):+.1f} % over bare "
+          "simulate() (sampling, metrics, parquet; in process)")
+    print(f"[engine] local, 2 workers: {w2:.2f} s: engine overhead {100 * (w2 / rows2 - 1):+.1f} %"
+          f" over the same rows on two plain processes (target <= 5 %); "
+          f"{100 * (w2 / bare2 - 1):+.1f} % over bare simulate() on two processes; speed-up "
+          f"1 -> 2 workers {w1 / w2:.2f}x (target >= 1.8x; bare: {total / bare2:.2f}x); the fixed "
+          f"cost of a campaign (pool, imports, outputs; a 2-run campaign less its runs) "
+          f"{fixed:.2f} s")
     return total / n
 
 
@@ -237,7 +268,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", type=int, default=1000)
-    ap.add_argument("--overhead-runs", type=int, default=100)
+    ap.add_argument("--overhead-runs", type=int, default=200)
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--dask-tasks", type=int, default=400)
     ap.add_argument("--skip-1000", action="store_true")

@@ -13,6 +13,7 @@ int main() {
   params.cos_e2_min = 0.5;            // the surge law's heading gate
   params.surge_weight = 1e4;          // the filter keeps u* before w*
   params.standoff_rate_ratio = 2.0;   // e1_n >= |p_d'| / (2 w_max)
+  params.standoff_heading_jitter = 0.05;  // e1_n >= position_noise / 0.05 (a declared noise)
   params.u_max = 3.0;                 // [m/s]
   params.w_max = 2.0;                 // [rad/s]
   Controller controller(params);    // throws std::invalid_argument on a bad parameter

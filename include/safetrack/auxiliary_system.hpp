@@ -57,6 +57,12 @@ inline double eta_step_exact(double eta, double c, double kappa, double tau, dou
   const double x = c * kappa * dt;
   const double target = tau / kappa;
   if (!(x < 700.0)) return target;  // also x = inf or NaN
+  // The same values without the exponentials they do not need (bit for bit: with gain and
+  // keep finite in [0, 1], 0 * gain = +0 and x + 0 * gain = x + 0):
+  if (target == 0.0) {
+    if (eta == 0.0) return 0.0;                             // at rest, no input: stays 0
+    return std::max(eta * std::exp(-x) + 0.0, 0.0);        // pure decay
+  }
   const double keep = std::exp(-x);
   const double gain = -std::expm1(-x);  // 1 - e^-x, accurate for small x
   const double next = eta * keep + target * gain;

@@ -66,18 +66,13 @@ class Xoshiro256 {
   //! (no approximation of the density): a rejection method whose acceptance regions cover N(0, 1)
   //! exactly.
   double normal() {
+    // The common case inline; the rest (wedges, tail, redraws) in a call of its own.
     const Ziggurat& z = ziggurat();
-    for (;;) {
-      const std::uint64_t bits = next();
-      const unsigned i = static_cast<unsigned>(bits & 0x7F);
-      const double u = static_cast<double>(bits >> 11) * 0x1.0p-52 - 1.0;  // [-1, 1)
-      if (std::abs(u) < z.r[i]) return u * z.x[i];
-      if (i == 0) return tail(u < 0.0);
-      const double x = u * z.x[i];
-      const double f0 = std::exp(-0.5 * (z.x[i] * z.x[i] - x * x));
-      const double f1 = std::exp(-0.5 * (z.x[i + 1] * z.x[i + 1] - x * x));
-      if (f1 + uniform() * (f0 - f1) < 1.0) return x;
-    }
+    const std::uint64_t bits = next();
+    const unsigned i = static_cast<unsigned>(bits & 0x7F);
+    const double u = static_cast<double>(bits >> 11) * 0x1.0p-52 - 1.0;  // [-1, 1)
+    if (std::abs(u) < z.r[i]) return u * z.x[i];
+    return normal_rare(i, u);
   }
 
  private:
@@ -105,6 +100,25 @@ class Xoshiro256 {
   static const Ziggurat& ziggurat() {
     static const Ziggurat z;  // built once (thread-safe), then read only
     return z;
+  }
+  //! normal() past its first comparison: layer i's wedge (or the tail for i = 0) for the draw
+  //! u, then new draws until one is accepted.
+#if defined(__GNUC__)
+  __attribute__((noinline))
+#endif
+  double normal_rare(unsigned i, double u) {
+    const Ziggurat& z = ziggurat();
+    for (;;) {
+      if (i == 0) return tail(u < 0.0);
+      const double x = u * z.x[i];
+      const double f0 = std::exp(-0.5 * (z.x[i] * z.x[i] - x * x));
+      const double f1 = std::exp(-0.5 * (z.x[i + 1] * z.x[i + 1] - x * x));
+      if (f1 + uniform() * (f0 - f1) < 1.0) return x;
+      const std::uint64_t bits = next();
+      i = static_cast<unsigned>(bits & 0x7F);
+      u = static_cast<double>(bits >> 11) * 0x1.0p-52 - 1.0;
+      if (std::abs(u) < z.r[i]) return u * z.x[i];
+    }
   }
   //! Uniform in (0, 1]: never 0 (its log is taken).
   double uniform_open() { return (static_cast<double>(next() >> 11) + 1.0) * 0x1.0p-53; }
@@ -163,6 +177,7 @@ class SensorModel {
   void restart() {
     rng_.seed_with(params_.seed);
     frames_ = 0;
+    head_ = 0;
   }
 
   //! The pose the controller sees at this control step, given the true pose now. Call once
@@ -175,15 +190,18 @@ class SensorModel {
     }
     if (params_.heading_std > 0.0) m.phi += params_.heading_std * rng_.normal();
     const bool lost = params_.drop_probability > 0.0 && rng_.uniform() < params_.drop_probability;
+    // head_ = frames_ mod (d + 1), kept by a compare (no division on the step)
     const std::size_t n = line_.size();
     if (frames_ == 0) {
       for (auto& f : line_) f = m;  // before t0 the robot rests at frame 0
       held_ = m;
     } else {
-      line_[frames_ % n] = m;
-      if (!lost) held_ = line_[(frames_ + 1) % n];  // frame k - d
+      line_[head_] = m;
+      const std::size_t oldest = head_ + 1 == n ? 0 : head_ + 1;
+      if (!lost) held_ = line_[oldest];  // frame k - d
     }
     ++frames_;
+    head_ = head_ + 1 == n ? 0 : head_ + 1;
     return held_;
   }
 
@@ -192,6 +210,7 @@ class SensorModel {
   Xoshiro256 rng_;
   std::vector<Pose> line_;  //!< the last delay_steps + 1 frames, frame k at k mod (d + 1)
   std::size_t frames_ = 0;
+  std::size_t head_ = 0;  //!< frames_ mod (delay_steps + 1): where frame frames_ goes
   Pose held_;
 };
 

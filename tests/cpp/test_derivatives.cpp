@@ -272,6 +272,33 @@ TEST_CASE("cbf: h' equals the central difference of h along the motion; the prin
   CHECK(printed_wrong == eligible);
 }
 
+TEST_CASE("auxiliary system: eta_step_exact's shortcuts give the general formula's bits") {
+  // The general formula, exp and expm1 always evaluated (what eta_step_exact did before its
+  // shortcuts for tau = 0 and for eta = tau = 0): every result must be the same double.
+  const auto general = [](double eta, double c, double kappa, double tau, double dt) {
+    const double x = c * kappa * dt;
+    const double target = tau / kappa;
+    if (!(x < 700.0)) return target;
+    const double keep = std::exp(-x);
+    const double gain = -std::expm1(-x);
+    return std::max(eta * keep + target * gain, 0.0);
+  };
+  auto g = st_test::rng(106);
+  const std::size_t n = st_test::scaled(1, 100000);
+  int fails = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double c = st_test::coin(g, 0.05) ? kInf : std::exp(uniform(g, std::log(1e-3), std::log(1e3)));
+    const double kappa = uniform(g, 0.1, 5.0);
+    const double tau = st_test::coin(g, 0.5) ? 0.0 : uniform(g, 0.0, 10.0);
+    const double eta = st_test::coin(g, 0.4) ? 0.0 : std::exp(uniform(g, std::log(1e-300), std::log(10.0)));
+    const double dt = st_test::coin(g, 0.05) ? 0.0 : std::exp(uniform(g, std::log(1e-6), std::log(10.0)));
+    const double a = eta_step_exact(eta, c, kappa, tau, dt), b = general(eta, c, kappa, tau, dt);
+    ST_LOOP_CHECK(fails, std::memcmp(&a, &b, sizeof a) == 0,
+                  "eta " << eta << " c " << c << " tau " << tau << " dt " << dt << ": " << a << " vs " << b);
+  }
+  CHECK(fails == 0);
+}
+
 TEST_CASE("auxiliary system: eta_step_exact equals the analytic solution and small-step RK4") {
   auto g = st_test::rng(105);
   const std::size_t n = st_test::scaled(10, 1000);

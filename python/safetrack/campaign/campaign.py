@@ -215,7 +215,14 @@ def run_campaign(cfg: CampaignConfig) -> CampaignResult:
     rows: dict[tuple[str, str], dict[str, Any]] = {
         (r["preset"], r["id"]): r for r in _records(existing)} if existing is not None else {}
     tasks = build_tasks(cfg, families)
-    prints = {(t.preset, t.run_id): task_fingerprint(t) for t in tasks}
+    # one fingerprint per family, preset and sweep value (a run's index is not part of it)
+    by_kind: dict[tuple[int, str, Any], str] = {}
+    prints = {}
+    for t in tasks:
+        kind = (id(t.family), t.preset, t.sweep)
+        if kind not in by_kind:
+            by_kind[kind] = task_fingerprint(t)
+        prints[(t.preset, t.run_id)] = by_kind[kind]
     stale = [k for k, fp in prints.items() if k in rows and rows[k].get("fingerprint") != fp]
     if stale:
         raise CampaignError(

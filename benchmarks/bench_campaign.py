@@ -38,7 +38,7 @@ import numpy as np
 import safetrack as st
 from safetrack import _core
 from safetrack.campaign import CampaignConfig, load_families, run_campaign, sample_run
-from safetrack.campaign.runner import RunTask, execute, metrics_options, preset_params
+from safetrack.campaign.runner import RunTask, execute, preset_params, run_metrics_options
 
 #: record_every of the bare runs: row 0 only (the simulation without its time series, as a
 #: campaign runs it)
@@ -200,7 +200,7 @@ def bench_cpu(n: int) -> None:
         _core.simulate(*args, **kw, record_every=NO_RECORD)
         c1 = time.process_time()
         _core.simulate(*args, **kw, record_every=NO_RECORD,
-                       run_metrics=metrics_options(spec, params))
+                       run_metrics=run_metrics_options(spec, params))
         c2 = time.process_time()
         if i < 10:
             _core.simulate(*args, **kw)

@@ -95,13 +95,18 @@ def _stop(result: Any, ev: _Events, out: dict[str, Any]) -> None:
     ev.at(kind, float(result.failure_time), out["stop_status"])
 
 
+def _option_kwargs(u_max: float, w_max: float, length_scale: float,
+                   wheels: Any) -> dict[str, float]:
+    """The metrics kernel's options as keywords (of RunMetricsOptions and _core.run_metrics)."""
+    return {"u_max": u_max, "w_max": w_max, "limit_rtol": LIMIT_RTOL, "transient": TRANSIENT,
+            "lag_e1": LAG_E1 * length_scale, **_wheel_options(wheels)}
+
+
 def metrics_options(*, u_max: float, w_max: float, length_scale: float = 1.0,
                     wheels: Any = None) -> _core.RunMetricsOptions:
     """The options of the one-pass metrics kernel for a run with these limits, length scale
     and wheels: what ``simulate(run_metrics=...)`` and :func:`run_metrics` reduce with."""
-    return _core.RunMetricsOptions(u_max=u_max, w_max=w_max, limit_rtol=LIMIT_RTOL,
-                                   transient=TRANSIENT, lag_e1=LAG_E1 * length_scale,
-                                   **_wheel_options(wheels))
+    return _core.RunMetricsOptions(**_option_kwargs(u_max, w_max, length_scale, wheels))
 
 
 def run_metrics(result: Any, obstacles: Sequence[ObstacleSpec], *, u_max: float,
@@ -118,11 +123,8 @@ def run_metrics(result: Any, obstacles: Sequence[ObstacleSpec], *, u_max: float,
     out = empty_metrics(len(obstacles))
     k = result.run_metrics
     if k is None:
-        opts = metrics_options(u_max=u_max, w_max=w_max, length_scale=length_scale,
-                               wheels=wheels)
-        k = _core.run_metrics(result, [ob.to_core() for ob in obstacles], **{
-            f: getattr(opts, f) for f in ("u_max", "w_max", "limit_rtol", "transient", "lag_e1",
-                                       "wheel_arm", "wheel_radius", "max_wheel_speed")})
+        k = _core.run_metrics(result, [o.to_core() for o in obstacles],
+                              **_option_kwargs(u_max, w_max, length_scale, wheels))
     ev = _Events()
     if obstacles:
         dmin = k["min_distance"]

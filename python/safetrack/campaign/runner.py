@@ -19,8 +19,7 @@ from typing import Any, Callable
 from .. import _core
 from ..scenarios import DEFAULT_PRESET, load_scenario
 from .families import Family, RunSpec, sample_run
-from .metrics import metrics_options as _metrics_options
-from .metrics import refused_metrics, run_metrics
+from .metrics import metrics_options, refused_metrics, run_metrics
 
 #: DEFAULT_PRESET (safetrack.scenarios, read from the C++ io::kDefaultPreset, the one place it
 #: is set) is the preset a campaign uses unless told otherwise.
@@ -138,16 +137,38 @@ def declare_sensing(params: _core.ControllerParams, spec: RunSpec) -> _core.Cont
     return params
 
 
-def metrics_options(spec: RunSpec, params: _core.ControllerParams) -> _core.RunMetricsOptions:
+def _measure_kwargs(spec: RunSpec, params: _core.ControllerParams) -> dict[str, Any]:
     """What a run of ``spec`` is measured with: the preset's limits, the scale's wheels and lag
     threshold (docs/campaigns.md, "Metrics")."""
-    return _metrics_options(u_max=params.u_max, w_max=params.w_max,
-                            length_scale=LENGTH_SCALE[spec.scale],
-                            wheels=_scenario(spec.scale).wheels)
+    return {"u_max": params.u_max, "w_max": params.w_max,
+            "length_scale": LENGTH_SCALE[spec.scale], "wheels": _scenario(spec.scale).wheels}
+
+
+def run_metrics_options(spec: RunSpec,
+                        params: _core.ControllerParams) -> _core.RunMetricsOptions:
+    """The RunMetricsOptions a run of ``spec`` with ``params`` is measured with."""
+    return metrics_options(**_measure_kwargs(spec, params))
 
 
 #: record_every of a measured-only run: row 0 and a stopping step are recorded, nothing else.
 _NO_RECORD = 2**62
+
+
+def _simulate(task: RunTask, record: bool) -> tuple[RunSpec, Any, Any, str]:
+    """(spec, params, SimulationResult or None, refusal message) of one run."""
+    spec = sample_run(task.family, task.seed, task.index)
+    params = declare_sensing(preset_params(spec.scale, task.preset, task.sweep), spec)
+    try:
+        result = _core.simulate(
+            params, spec.reference(), [o.to_core() for o in spec.obstacles],
+            list(spec.initial_pose), t_final=spec.duration, dt=spec.dt,
+            sensing=spec.sensor(), record_every=1 if record else _NO_RECORD,
+            run_metrics=None if record else run_metrics_options(spec, params))
+    except ValueError as exc:
+        if str(exc).startswith("initial "):
+            return spec, params, None, str(exc)
+        raise
+    return spec, params, result, ""
 
 
 def simulate_task(task: RunTask, *, record: bool = True) -> tuple[RunSpec, Any, str]:
@@ -157,24 +178,13 @@ def simulate_task(task: RunTask, *, record: bool = True) -> tuple[RunSpec, Any, 
     ``record=False`` the run is measured during the simulation instead (``result.run_metrics``,
     bit-identical to the metrics of the recorded run) and hardly recorded: the campaign's way,
     which spares the memory traffic of the time series (about 40 % of a run's time)."""
-    spec = sample_run(task.family, task.seed, task.index)
-    params = declare_sensing(preset_params(spec.scale, task.preset, task.sweep), spec)
-    try:
-        result = _core.simulate(
-            params, spec.reference(), [o.to_core() for o in spec.obstacles],
-            list(spec.initial_pose), t_final=spec.duration, dt=spec.dt,
-            sensing=spec.sensor(), record_every=1 if record else _NO_RECORD,
-            run_metrics=None if record else metrics_options(spec, params))
-    except ValueError as exc:
-        if str(exc).startswith("initial "):
-            return spec, None, str(exc)
-        raise
-    return spec, result, ""
+    spec, _params, result, refusal = _simulate(task, record)
+    return spec, result, refusal
 
 
 def execute(task: RunTask) -> dict[str, Any]:
     """One row of runs.parquet: identity, every sampled parameter, every metric."""
-    spec, result, refusal = simulate_task(task, record=False)
+    spec, params, result, refusal = _simulate(task, record=False)
     row: dict[str, Any] = {
         "id": task.run_id,
         "family": task.label,
@@ -190,10 +200,8 @@ def execute(task: RunTask) -> dict[str, Any]:
     if result is None:
         row.update(refused_metrics(len(spec.obstacles), refusal))
         return row
-    params = preset_params(spec.scale, task.preset, task.sweep)
-    row.update(run_metrics(
-        result, spec.obstacles, t_final=spec.duration, u_max=params.u_max, w_max=params.w_max,
-        length_scale=LENGTH_SCALE[spec.scale], wheels=_scenario(spec.scale).wheels))
+    row.update(run_metrics(result, spec.obstacles, t_final=spec.duration,
+                           **_measure_kwargs(spec, params)))
     return row
 
 

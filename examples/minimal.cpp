@@ -14,6 +14,7 @@ int main() {
   params.surge_weight = 1e4;          // the filter keeps u* before w*
   params.standoff_rate_ratio = 2.0;   // e1_n >= |p_d'| / (2 w_max)
   params.standoff_heading_jitter = 0.05;  // e1_n >= position_noise / 0.05 (a declared noise)
+  params.return_rate = 2.0;           // L_1 [1/s] while nothing needs the room (3.14)
   params.u_max = 3.0;                 // [m/s]
   params.w_max = 2.0;                 // [rad/s]
   Controller controller(params);    // throws std::invalid_argument on a bad parameter

@@ -8,7 +8,7 @@ import safetrack as st
 params = st.ControllerParams(  # the shipped `safe` preset (paper.toml; the default)
     method=st.Method.safe, perf_1=st.PerformanceParams(rho_0=13.0, rho_inf=0.2, mu=0.2),
     tau_scale=[0.0, 0.0, 0.0, 0.0], cos_e2_min=0.5, surge_weight=1e4, standoff_rate_ratio=2.0,
-    standoff_heading_jitter=0.05, u_max=3.0, w_max=2.0)
+    standoff_heading_jitter=0.05, return_rate=2.0, u_max=3.0, w_max=2.0)
 controller = st.Controller(params)  # ValueError names a bad parameter, its value and range
 
 reference = st.Sinusoid()  # p_d(t) = (0.5 t, -10 sin(0.05 t))

@@ -166,6 +166,8 @@ class Controller {
   double escape_direction() const { return esc_dir_; }
   //! Safe law: how many escapes started since reset (3.13).
   std::uint64_t escapes() const { return escapes_; }
+  //! Safe law: the gate g in [0, 1] of the fast return (docs/safe_law.md, 3.14); 0 otherwise.
+  double return_gate() const { return ret_gate_; }
   //! Safe law: the heading-weight scale lambda_o of obstacle k (1 unless the start was outside
   //! its safe set; docs/safe_law.md#start-outside).
   double heading_weight_scale(std::size_t k) const {
@@ -257,6 +259,8 @@ class Controller {
     esc_blocked_ = false;
     esc_reverse_ = false;
     escapes_ = 0;
+    ret_gate_ = ret_extra_ = 0.0;
+    ret_clear_ = false;
     reset_ = true;
     return rep;
   }
@@ -308,6 +312,7 @@ class Controller {
       joint_filter(obstacles.size, st);                       // (u, w) filtered together
       absorber(te, ang, ref, st);                             // sigma of the auxiliary system
       escape_observe(te, ang, pose, ref, obstacles, st);      // deadlock detection (3.13)
+      return_observe(pose, ref, obstacles, st);               // room for the fast return (3.14)
     } else {
       cbf_rows(pose, obstacles);                              // (9)-(10)
       if (!std::isfinite(d.w_star) || !std::isfinite(d.u))
@@ -340,6 +345,7 @@ class Controller {
         if (1.0 - lam < 1e-9) lam = 1.0;
       }
       escape_advance(dt);
+      return_advance(dt);
     }
     if (params_.method != Method::inflexible && timed) {
       const double kappa[2] = {params_.kappa_1, params_.kappa_2};
@@ -444,7 +450,7 @@ class Controller {
       s.zeta_ref = s.zeta_ref_dot = 0.0;
       if (P.method == Method::safe) {  // zeta of the nominal value, q clipped to +-kRefQ[i]
         const double S = s.ebar_r + s.ebar_l;
-        const double nominal = i == 0 ? e1_nominal_ : 0.0;
+        const double nominal = i == 0 ? e1_target() : 0.0;
         const double q = S > 0.0 ? (2.0 * nominal - s.ebar_r + s.ebar_l) / S : 0.0;
         const bool clipped = !(std::abs(q) < kRefQ[i]);
         s.zeta_ref = std::tan(0.5 * kPi * std::clamp(q, -kRefQ[i], kRefQ[i]));
@@ -486,8 +492,13 @@ class Controller {
                 v_r;
     // Safe law: track zeta_ref instead of 0, L1 zeta -> L1 (zeta - zeta_ref) in A (not in the
     // recovery form; zeta_ref = 0 for the other methods).
-    if (!s1.transform.saturated)
+    if (!s1.transform.saturated) {
       d.a_surge -= (P.l_1 * s1.zeta_ref + s1.zeta_ref_dot) / s1.transform.lam;
+      // Safe law, 3.14: the fast return, L_1 -> l_1 + g (L_f - l_1) while nothing needs the room
+      // (ret_extra_ = g (L_f - l_1), set by advance(); 0 otherwise and for the other methods).
+      if (ret_extra_ > 0.0)
+        d.a_surge += ret_extra_ * (s1.transform.zeta - s1.zeta_ref) / s1.transform.lam;
+    }
     // The safe law always uses the regularised exact form (c_s = cos_e2_min) and its mismatch is
     // absorbed (sigma_1): e2_singular is not a lost guarantee there and is not reported.
     const SurgeLaw law = P.method == Method::safe ? SurgeLaw::exact : P.surge_law;
@@ -628,6 +639,7 @@ class Controller {
     double w2 = k * (sh + (sp > 0.0 ? sp / (e1n - k * sp) : 0.0));
     if (std::isfinite(P.w_max)) w2 += P.sensing_delay * P.w_max;
     e1_nominal_ = e1n;
+    e1_noise_ = std::max(k * sp, sp / P.standoff_heading_jitter);
     const double vd = ref.velocity.norm();
     // Error speeds the robot can produce: v1 = u_max - |p_d'(t0)| (floored at 0.1 u_max), v2 =
     // w_max (a turn in place; the phi_d' part is absorbed by sigma_2).
@@ -1023,6 +1035,63 @@ class Controller {
     }
   }
 
+  //! The fast return (3.14): its gate needs the way to the reference clear of each disc
+  //! enlarged by kReturnClear r~, e2 within kReturnQ2 of the middle of its band, and the gate
+  //! rises from 0 to 1 within 1 / L_f; L_f (t_d + dt) <= kReturnPhase (the sensing's lag).
+  static constexpr double kReturnClear = 0.25;
+  static constexpr double kReturnQ2 = 0.5;
+  static constexpr double kReturnPhase = 0.2;
+  //! While the gate is up, e1's target is lowered to kReturnStandoff e1_n (3.14).
+  static constexpr double kReturnStandoff = 0.5;
+  //! e1's target (3.14): e1_n, lowered towards kReturnStandoff e1_n as the fast return's gate g
+  //! rises, e1_n (1 - g (1 - kReturnStandoff)), never below the noise terms of e1_n (3.5).
+  double e1_target() const noexcept {
+    if (!(ret_gate_ > 0.0)) return e1_nominal_;
+    return std::max(e1_noise_, e1_nominal_ * (1.0 - ret_gate_ * (1.0 - kReturnStandoff)));
+  }
+
+  //! Safe law, evaluate(): whether nothing needs the room this step (3.14): the filter left the
+  //! target unchanged and was feasible, no escape runs or is pending, neither error is
+  //! saturated, |q_2| <= kReturnQ2, and the segment to the reference misses every robust disc
+  //! enlarged by kReturnClear r~ (so does the reference itself).
+  void return_observe(const Pose& pose, const ReferenceSample& ref, Span<Obstacle> obstacles,
+                      std::uint32_t st) noexcept {
+    ret_clear_ = false;
+    if (!(params_.return_rate > params_.l_1)) return;
+    constexpr std::uint32_t busy =
+        status::filter_active | status::filter_infeasible | status::bound_violation;
+    if ((st & busy) != 0 || esc_k_ >= 0 || esc_candidate_ >= 0 || esc_stall_ > 0.0) return;
+    const Diagnostics& d = diag_;
+    if (!(std::abs(d.err[1].transform.q) <= kReturnQ2)) return;
+    const double lf = return_gain(dt_hold_);
+    for (std::size_t k = 0; k < obstacles.size; ++k) {
+      const Obstacle& o = obstacles[k];
+      // A moving disc also by what it covers within the return's time constant 1 / L_f.
+      const double r = robust_memo_[k].value.r * (1.0 + kReturnClear) + o.velocity.norm() / lf;
+      if (!(segment_distance(pose.x, pose.y, ref.position.x(), ref.position.y(),
+                             o.position.x(), o.position.y()) >= r))
+        return;
+    }
+    ret_clear_ = true;
+  }
+
+  //! Safe law, advance(): the gate g of the fast return (3.14) rises at L_f while the last
+  //! evaluate() found the room clear and drops to 0 otherwise; ret_extra_ = g (L_f - l_1).
+  double return_gain(double dt) const noexcept {
+    const ControllerParams& P = params_;
+    return std::min(P.return_rate, kReturnPhase / (P.sensing_delay + dt));
+  }
+  void return_advance(double dt) noexcept {
+    const ControllerParams& P = params_;
+    const double lf = return_gain(dt);
+    if (!ret_clear_ || !(lf > P.l_1)) {
+      ret_gate_ = ret_extra_ = 0.0;
+      return;
+    }
+    ret_gate_ = std::min(1.0, ret_gate_ + dt * lf);
+    ret_extra_ = ret_gate_ * (lf - P.l_1);
+  }
+
   //! The speed round a disc below which a robot is stalled [m/s] (3.13).
   double stall_speed(const ReferenceSample& ref) const noexcept {
     double v = kStallShare * ref.velocity.norm();
@@ -1083,6 +1152,7 @@ class Controller {
   std::vector<RobustMemo> robust_memo_;  //!< per obstacle slot (safe law)
   PerformanceParams perf_[2];  //!< the performance functions in use (see performance())
   double e1_nominal_ = 0.0;    //!< safe law: e1_n [m]
+  double e1_noise_ = 0.0;      //!< safe law: the noise terms of e1_n [m]
   double e2_last_ = 0.0;       //!< safe law: lifted e2 of the last step [rad]
   std::uint64_t rewinds_ = 0;  //!< safe law: branch switches of e2 since reset (3.11)
   double dt_hold_ = 0.0;       //!< the hold interval of the current step (0 for evaluate alone)
@@ -1104,6 +1174,10 @@ class Controller {
   double esc_along_ = 0.0;    //!< the speed along the circle the escape asked for [m/s]
   bool esc_reverse_ = false;  //!< backing out the other way round after a blocked escape
   std::uint64_t escapes_ = 0;
+  //! Safe law, the fast return (3.14): the gate g in [0, 1], g (L_f - l_1) [1/s] (used by the
+  //! surge law), and whether the last evaluate() found nothing that needs the room.
+  double ret_gate_ = 0.0, ret_extra_ = 0.0;
+  bool ret_clear_ = false;
   double w_prev_ = 0.0;
   bool reset_ = false;
   double t0_ = 0.0;

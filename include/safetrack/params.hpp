@@ -115,7 +115,12 @@ struct Field {
     "reference's bearing rate at e1_n in units of w_max (docs/safe_law.md, 3.5)")             \
   X(double, standoff_heading_jitter, 0.02, ranges::positive, "rad",                             \
     "safe law: beta_2, the heading jitter the stand-off accepts from position noise: e1_n is at " \
-    "least position_noise / standoff_heading_jitter (docs/safe_law.md, 3.5)")
+    "least position_noise / standoff_heading_jitter (docs/safe_law.md, 3.5)")                 \
+  X(double, return_rate, 0.0, ranges::non_negative, "1/s",                                      \
+    "safe law: L_1 of the surge law while nothing needs the room (filter inactive, the way to "  \
+    "the reference clear of every safe disc, e2 in the middle of its band), capped by the "      \
+    "sensing, 0.2 / (sensing_delay + dt); at most l_1 (0: off): l_1 always "                     \
+    "(docs/safe_law.md, 3.14)")
 // clang-format on
 
 //! Controller parameters: a plain struct generated from SAFETRACK_CONTROLLER_PARAMS (see the

@@ -854,3 +854,112 @@ TEST_CASE("safe law: no escape away from deadlocks (3.13)") {
   const std::vector<Obstacle> beside = {make_obstacle(Vec2(20, 7.0), Vec2::Zero(), 1.5, 2.5)};
   CHECK(trace_escape(P, ref, beside, Pose{-8, 3, 2.0}, 0.002, 90.0).escapes == 0);
 }
+
+namespace {
+
+// The safe preset of experiment.toml (the lab's scale), with its limits.
+ControllerParams lab_safe_params(double return_rate) {
+  ControllerParams p = safe_params();
+  p.perf_1.rho_inf = 0.04;
+  p.u_max = 0.4;
+  p.w_max = 2.0;
+  p.return_rate = return_rate;
+  return p;
+}
+
+// Mean e1 over t >= t_from of a run.
+double mean_e1_after(const SimulationResult& r, double t_from) {
+  double s = 0.0;
+  std::size_t n = 0;
+  for (std::size_t k = 0; k < r.rows(); ++k)
+    if (r.t[k] >= t_from) {
+      s += r.e1[k];
+      ++n;
+    }
+  return n ? s / static_cast<double>(n) : std::numeric_limits<double>::quiet_NaN();
+}
+
+}  // namespace
+
+TEST_CASE("safe law: the fast return (3.14): claims hold, zeta_1' at the raised gain, gate off near obstacles") {
+  // A lab-scale layout (the experiment family's kind: a line at 8 cm/s through two safe discs).
+  const Line ref{Vec2(0, 0), Vec2(0.08, 0)};
+  std::vector<Obstacle> obs = {make_obstacle(Vec2(1.2, 0.06), Vec2::Zero(), 0.1, 0.18),
+                               make_obstacle(Vec2(2.6, -0.1), Vec2::Zero(), 0.12, 0.16)};
+  for (Obstacle& o : obs) o.beta = 0.0056;
+  const Pose start{-0.45, 0.2, 0.9};
+  const double dt = 0.01, t_final = 50.0;
+  const ControllerParams slow = lab_safe_params(0.0), fast = lab_safe_params(2.0);
+  LoopStats st;
+  int fails = 0;
+  const SimulationResult rs = check_run(slow, ref, obs, start, dt, t_final, st, fails);
+  const SimulationResult rf = check_run(fast, ref, obs, start, dt, t_final, st, fails);
+  CHECK(fails == 0);
+  CHECK(st.completed == st.runs);
+  const double ms = mean_e1_after(rs, 20.0), mf = mean_e1_after(rf, 20.0);
+  MESSAGE("mean e1 after 20 s: l_1 only " << ms << " m, with the fast return " << mf << " m");
+  CHECK(mf < ms);
+
+  // Step by step: the gate is 0 after any step whose filter acted or whose way to the reference
+  // meets a disc; where it is up, zeta_1' = zeta_ref,1' - (l_1 + g (L_f - l_1)) (zeta_1 -
+  // zeta_ref,1) from the diagnostics and by central differences in continuous time.
+  Controller c(fast);
+  Pose pose = start;
+  c.reset(0.0, pose, ref.sample(0.0), obs);
+  const double lf = std::min(fast.return_rate, 0.2 / (fast.sensing_delay + dt));
+  std::size_t up = 0, fd_checked = 0;
+  double g_max = 0.0;
+  const auto steps = static_cast<std::size_t>(std::llround(t_final / dt));
+  for (std::size_t k = 0; k < steps; ++k) {
+    const double t = static_cast<double>(k) * dt;
+    const double g = c.return_gate();  // the gate this step's surge law uses
+    const Controller before = c;
+    const Command cmd = c.step(t, pose, ref.sample(t), obs, dt);
+    const Diagnostics& d = c.diagnostics();
+    if (cmd.status & status::filter_active)
+      ST_LOOP_CHECK(fails, c.return_gate() == 0.0, "gate up after the filter acted, t=" << t);
+    ST_LOOP_CHECK(fails, c.return_gate() >= 0.0 && c.return_gate() <= 1.0, "gate outside [0, 1]");
+    g_max = std::max(g_max, g);
+    if (g > 0.0 && !(cmd.status & (status::bound_violation | status::e1_floor | status::filter_active))) {
+      ++up;
+      const ErrorSignals& s = d.err[0];
+      const double L = fast.l_1 + g * (lf - fast.l_1);
+      const double x1 = -L * (s.transform.zeta - s.zeta_ref) + s.zeta_ref_dot;
+      ST_LOOP_CHECK(fails, std::abs(zeta_dot_from(s) - x1) <= 1e-9 * (1 + zeta_dot_scale(s)),
+                    "zeta_1' " << zeta_dot_from(s) << " vs " << x1 << " at t=" << t);
+      // Central differences in continuous time from the state before the step (evaluate()
+      // alone never moves the gate): pose moved with the held command, eta with eta'.
+      if (up % 100 == 1) {
+        const std::array<double, 4> eta = before.eta();
+        const std::array<double, 4> ed = {s.eta_r_dot, s.eta_l_dot, d.err[1].eta_r_dot, d.err[1].eta_l_dot};
+        double hs = 1e-6;
+        for (std::size_t j = 0; j < 4; ++j)
+          if (ed[j] < 0) hs = std::min(hs, 0.5 * eta[j] / -ed[j]);
+        if (hs >= 1e-9) {
+          auto zeta_at = [&](double h) {
+            Controller q = before;
+            std::array<double, 4> e = eta;
+            for (std::size_t j = 0; j < 4; ++j) e[j] = std::max(0.0, eta[j] + h * ed[j]);
+            q.set_eta(e);
+            q.evaluate(t + h, integrate_exact(pose, cmd.u, cmd.w, h), ref.sample(t + h), obs);
+            return q.diagnostics().err[0].transform.zeta;
+          };
+          const double fd = (zeta_at(hs) - zeta_at(-hs)) / (2 * hs);
+          ST_LOOP_CHECK(fails, std::abs(fd - x1) <= 1e-4 * (1 + zeta_dot_scale(s)),
+                        "fd zeta_1' " << fd << " vs " << x1 << " at t=" << t);
+          ++fd_checked;
+        }
+      }
+    }
+    pose = integrate_exact(pose, cmd.u, cmd.w, dt);
+  }
+  CHECK(fails == 0);
+  CHECK(up > steps / 10);
+  CHECK(g_max == 1.0);
+  CHECK(fd_checked > 5);
+  // Validation names the parameter, its value and the allowed range.
+  ControllerParams bad = fast;
+  bad.return_rate = -1.0;
+  CHECK_THROWS_WITH_AS(Controller{bad}, "return_rate = -1 is out of range; allowed: [0, inf)",
+                       std::invalid_argument);
+}

@@ -24,8 +24,9 @@ def test_minimal_python_example_runs_clean() -> None:
     assert m is not None, out
     e1, e2, min_h = (float(g) for g in m.groups())
     assert 0.0 < min_h < 1.0  # the CBF is binding somewhere (min intervention), never violated
-    # e1 settled on the safe law's stand-off |p_d'(0)| / (standoff_rate_ratio w_max)
-    assert abs(e1 - math.hypot(0.5, 10 * 0.05) / (2.0 * 2.0)) < 0.01
+    # e1 settled on the safe law's stand-off e1_n = |p_d'(0)| / (standoff_rate_ratio w_max),
+    # halved while nothing needs the room (the fast return, docs/safe_law.md 3.14)
+    assert abs(e1 - 0.5 * math.hypot(0.5, 10 * 0.05) / (2.0 * 2.0)) < 0.01
     assert abs(e2) < 1e-3
 
 

@@ -639,7 +639,6 @@ class Controller {
     double w2 = k * (sh + (sp > 0.0 ? sp / (e1n - k * sp) : 0.0));
     if (std::isfinite(P.w_max)) w2 += P.sensing_delay * P.w_max;
     e1_nominal_ = e1n;
-    e1_noise_ = std::max(k * sp, sp / P.standoff_heading_jitter);
     const double vd = ref.velocity.norm();
     // Error speeds the robot can produce: v1 = u_max - |p_d'(t0)| (floored at 0.1 u_max), v2 =
     // w_max (a turn in place; the phi_d' part is absorbed by sigma_2).
@@ -647,6 +646,16 @@ class Controller {
                          P.w_max};
     const PerformanceParams* base[2] = {&P.perf_1, &P.perf_2};
     const double rho_inf[2] = {2.0 * e1n, std::max(P.perf_2.rho_inf, w2)};
+    // The stand-off of the fast return (3.14): kReturnStandoff e1_n, raised so that the heading
+    // jitter from position noise and the bearing error from the delay at it,
+    // (k sigma_p + t_d |p_d'(t0)|) / (e1 - k sigma_p), fit in the room of e2's limit band that
+    // heading noise and delay leave, slack = rho_2inf - k sigma_phi - t_d w_max (none: e1_n).
+    const double w_lim = std::isfinite(P.w_max) ? P.w_max : 0.0;
+    const double slack = rho_inf[1] - k * sh - P.sensing_delay * w_lim;
+    const double need = k * sp + P.sensing_delay * vd0;
+    const double low = need > 0.0 ? (slack > 0.0 ? k * sp + need / slack : e1n) : 0.0;
+    e1_low_ = std::min(e1n, std::max({kReturnStandoff * e1n, sp / P.standoff_heading_jitter,
+                                      std::isfinite(low) ? low : e1n}));
     const double dr[2] = {1.0, 1.0}, dl[2] = {1.0, 1.0};
     for (int i = 0; i < 2; ++i) {
       PerformanceParams& p = perf_[i];
@@ -1043,11 +1052,11 @@ class Controller {
   static constexpr double kReturnPhase = 0.2;
   //! While the gate is up, e1's target is lowered to kReturnStandoff e1_n (3.14).
   static constexpr double kReturnStandoff = 0.5;
-  //! e1's target (3.14): e1_n, lowered towards kReturnStandoff e1_n as the fast return's gate g
-  //! rises, e1_n (1 - g (1 - kReturnStandoff)), never below the noise terms of e1_n (3.5).
+  //! e1's target (3.14): e1_n, lowered as the fast return's gate g rises,
+  //! max(e1_low, e1_n (1 - g (1 - kReturnStandoff))), e1_low the fast return's stand-off.
   double e1_target() const noexcept {
     if (!(ret_gate_ > 0.0)) return e1_nominal_;
-    return std::max(e1_noise_, e1_nominal_ * (1.0 - ret_gate_ * (1.0 - kReturnStandoff)));
+    return std::max(e1_low_, e1_nominal_ * (1.0 - ret_gate_ * (1.0 - kReturnStandoff)));
   }
 
   //! Safe law, evaluate(): whether nothing needs the room this step (3.14): the filter left the
@@ -1152,7 +1161,7 @@ class Controller {
   std::vector<RobustMemo> robust_memo_;  //!< per obstacle slot (safe law)
   PerformanceParams perf_[2];  //!< the performance functions in use (see performance())
   double e1_nominal_ = 0.0;    //!< safe law: e1_n [m]
-  double e1_noise_ = 0.0;      //!< safe law: the noise terms of e1_n [m]
+  double e1_low_ = 0.0;        //!< safe law: the fast return's stand-off (3.14) [m]
   double e2_last_ = 0.0;       //!< safe law: lifted e2 of the last step [rad]
   std::uint64_t rewinds_ = 0;  //!< safe law: branch switches of e2 since reset (3.11)
   double dt_hold_ = 0.0;       //!< the hold interval of the current step (0 for evaluate alone)

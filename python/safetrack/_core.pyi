@@ -408,6 +408,7 @@ class ControllerParams:
         typing.Any,
         typing.Any,
         typing.Any,
+        typing.Any,
     ]: ...
     def __init__(
         self,
@@ -442,6 +443,7 @@ class ControllerParams:
         sensing_delay: typing.SupportsFloat | typing.SupportsIndex = 0.0,
         standoff_rate_ratio: typing.SupportsFloat | typing.SupportsIndex = 1.0,
         standoff_heading_jitter: typing.SupportsFloat | typing.SupportsIndex = 0.02,
+        return_rate: typing.SupportsFloat | typing.SupportsIndex = 0.0,
     ) -> None:
         """
         Create parameters; every field is a keyword argument with the C++ default (not validated here).
@@ -575,6 +577,13 @@ class ControllerParams:
         """
     @q_max.setter
     def q_max(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def return_rate(self) -> float:
+        """
+        safe law: L_1 of the surge law while nothing needs the room (filter inactive, the way to the reference clear of every safe disc, e2 in the middle of its band), capped by the sensing, 0.2 / (sensing_delay + dt); at most l_1 (0: off): l_1 always (docs/safe_law.md, 3.14) [1/s]; in [0, inf)
+        """
+    @return_rate.setter
+    def return_rate(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def sensing_delay(self) -> float:
         """

@@ -166,6 +166,8 @@ class Controller {
   double escape_direction() const { return esc_dir_; }
   //! Safe law: how many escapes started since reset (3.13).
   std::uint64_t escapes() const { return escapes_; }
+  //! Safe law: hand-overs of an escape from one disc of a cluster to the next (3.14).
+  std::uint64_t escape_handovers() const { return handovers_; }
   //! Safe law: the heading-weight scale lambda_o of obstacle k (1 unless the start was outside
   //! its safe set; docs/safe_law.md#start-outside).
   double heading_weight_scale(std::size_t k) const {
@@ -256,7 +258,10 @@ class Controller {
     esc_clear_ = false;
     esc_blocked_ = false;
     esc_reverse_ = false;
+    esc_cluster_ = false;
+    esc_next_k_ = -1;
     escapes_ = 0;
+    handovers_ = 0;
     reset_ = true;
     return rep;
   }
@@ -855,6 +860,49 @@ class Controller {
     return std::sqrt(ex * ex + ey * ey);
   }
 
+  //! Whether the segments [a, b] and [c, e] cross (proper crossing or touching).
+  static bool segments_cross(double ax, double ay, double bx, double by, double cx, double cy,
+                             double ex, double ey) noexcept {
+    auto orient = [](double px, double py, double qx, double qy, double rx, double ry) {
+      return (qx - px) * (ry - py) - (qy - py) * (rx - px);
+    };
+    const double o1 = orient(ax, ay, bx, by, cx, cy), o2 = orient(ax, ay, bx, by, ex, ey);
+    const double o3 = orient(cx, cy, ex, ey, ax, ay), o4 = orient(cx, cy, ex, ey, bx, by);
+    return ((o1 <= 0.0 && o2 >= 0.0) || (o1 >= 0.0 && o2 <= 0.0)) &&
+           ((o3 <= 0.0 && o4 >= 0.0) || (o3 >= 0.0 && o4 <= 0.0));
+  }
+
+  //! The circulation radius d_e of obstacle k [m] (3.13): h~ = kEscapeSlack beta~ side-on.
+  double escape_radius(std::size_t k) const noexcept {
+    const RobustCbf& m = robust_memo_[k].value;
+    return std::sqrt(m.r * m.r + hw_lambda_[k] * (0.25 * m.beta + m.h_off) +
+                     kEscapeSlack * m.beta);
+  }
+
+  //! Obstacles k and j are *joined* (3.14) when their circulation circles (radius d_e) meet:
+  //! the escape round one cannot pass between them.
+  bool escape_joined(std::size_t k, std::size_t j, Span<Obstacle> obstacles) const noexcept {
+    const Vec2 dc = obstacles[j].position - obstacles[k].position;
+    const double s = escape_radius(k) + escape_radius(j);
+    return dc.squaredNorm() < s * s;
+  }
+
+  //! The straight path [p, p_d] blocked by the cluster of obstacle k other than by its own disc
+  //! (3.14): it meets the disc r~ of an obstacle joined to k, or crosses the bridge between
+  //! their centres (the union of the two circulation discs covers it). O(m).
+  bool cluster_blocked(std::size_t k, const Pose& pose, const ReferenceSample& ref,
+                       Span<Obstacle> obstacles) const noexcept {
+    const double px = pose.x, py = pose.y, qx = ref.position.x(), qy = ref.position.y();
+    const double kx = obstacles[k].position.x(), ky = obstacles[k].position.y();
+    for (std::size_t j = 0; j < obstacles.size; ++j) {
+      if (j == k || !escape_joined(k, j, obstacles)) continue;
+      const double jx = obstacles[j].position.x(), jy = obstacles[j].position.y();
+      if (segment_distance(px, py, qx, qy, jx, jy) < robust_memo_[j].value.r) return true;
+      if (segments_cross(px, py, qx, qy, kx, ky, jx, jy)) return true;
+    }
+    return false;
+  }
+
   //! The escape geometry around obstacle k: the robot's angle about it, the reference's, the
   //! distance, and r~ (of the last joint_rows).
   struct EscapeFrame {
@@ -887,22 +935,28 @@ class Controller {
     target_u_ = d.u_star;
     target_w_ = d.w_star;
     esc_dir_next_ = esc_dir_;
+    esc_next_k_ = esc_k_;
     esc_along_ = 0.0;
+    esc_cluster_ = false;
     if (esc_k_ < 0) return;
     const std::size_t k = static_cast<std::size_t>(esc_k_);
     if (k >= obstacles.size) return;  // the obstacle list changed: advance() ends the escape
     const EscapeFrame f = escape_frame(k, pose, ref, obstacles);
     if (!(f.d > 0.0)) return;
-    const RobustCbf& m = robust_memo_[k].value;
-    const double lam = hw_lambda_[k];
     // d_e: h~ = kEscapeSlack beta~ side-on (g = 1/4).
-    const double de =
-        std::sqrt(m.r * m.r + lam * (0.25 * m.beta + m.h_off) + kEscapeSlack * m.beta);
+    const double de = escape_radius(k);
     // Arc to the reference's angle in the escape's direction. The direction turns when the
     // reference's angle is more than kEscapeBack behind (and not near the antipode, where the
     // arc the long way is about as short); a smaller overshoot counts as 0 (hysteresis).
+    // Round a cluster whose other members block the path (3.14) the arc about this disc means
+    // nothing: the escape goes on round the cluster's outer boundary at its full speed, in its
+    // direction, handed over from disc to disc (escape_observe).
+    const bool cluster = cluster_blocked(k, pose, ref, obstacles);
+    esc_cluster_ = cluster;
     double gap = esc_dir_ * wrap_angle(f.psi_d - f.psi_r);
-    if (esc_reverse_) {  // the way back out of a blocked escape: the long way, no turning back
+    if (cluster) {
+      gap = 0.0;  // not used: the speed is the cap (below)
+    } else if (esc_reverse_) {  // the way back out of a blocked escape: the long way, no turning back
       if (gap < 0.0) gap += 2.0 * kPi;
     } else if (gap < 0.0) {
       if (gap > -kEscapeBack) {
@@ -935,7 +989,8 @@ class Controller {
     const double q2 = qx * qx + qy * qy;
     const double qvx = ref.velocity.x() - o.velocity.x(), qvy = ref.velocity.y() - o.velocity.y();
     const double psi_d_dot = q2 > 0.0 ? (qx * qvy - qy * qvx) / q2 : 0.0;
-    const double along = std::clamp(dir * psi_d_dot * f.d + P.alpha * f.d * gap, 0.0, u_cap);
+    const double along =
+        cluster ? u_cap : std::clamp(dir * psi_d_dot * f.d + P.alpha * f.d * gap, 0.0, u_cap);
     esc_along_ = std::isfinite(along) ? along : 0.0;
     const double u = (std::isfinite(along) ? along : 0.0) * std::max(0.0, std::cos(err)) *
                      (esc_reverse_ ? -1.0 : 1.0);
@@ -977,7 +1032,28 @@ class Controller {
       // Also when the reference is within kEscapeNear e1_n: the reference leaving the disc
       // towards a robot that holds at its angle would run over it (e1 -> 0, phi_d turning by pi
       // within a step); the surge law's stand-off (3.1) backs off instead.
-      esc_clear_ = (!f.blocked && h_d >= 0.0) || te.e1 < kEscapeNear * e1_nominal_;
+      // Round a cluster (3.14) the path must also miss the discs joined to this one and the
+      // bridges to them (esc_cluster_, from escape_target of this step).
+      esc_clear_ = (!f.blocked && !esc_cluster_ && h_d >= 0.0) ||
+                   te.e1 < kEscapeNear * e1_nominal_;
+      // Hand-over (3.14): the circulation enters the circulation disc of another obstacle ahead
+      // (its centre on the side the escape moves to): go on round that one, in the same sense
+      // (the cluster's outer boundary keeps the cluster on the same side). The nearest one.
+      esc_next_k_ = esc_k_;
+      {
+        const double tx = -esc_dir_next_ * f.dy / f.d, ty = esc_dir_next_ * f.dx / f.d;
+        double best_j = 0.0;
+        for (std::size_t j = 0; j < obstacles.size; ++j) {
+          if (j == k) continue;
+          const double jx = obstacles[j].position.x() - pose.x;
+          const double jy = obstacles[j].position.y() - pose.y;
+          const double dj = std::sqrt(jx * jx + jy * jy);
+          const double room = dj - escape_radius(j);
+          if (!(room < best_j) || !(jx * tx + jy * ty > 0.0)) continue;
+          best_j = room;
+          esc_next_k_ = static_cast<int>(j);
+        }
+      }
       // The escape itself blocked (another disc in the way): its speed round p_o in its
       // direction below kStallShare of the speed asked for.
       const Obstacle& o = obstacles[k];
@@ -999,7 +1075,9 @@ class Controller {
     for (std::size_t k = 0; k < obstacles.size; ++k) {
       if (jstate_[k] != JointRowState::active || !(d.h[k] < best)) continue;
       const EscapeFrame f = escape_frame(k, pose, ref, obstacles);
-      if (!f.blocked || !(f.d > 0.0)) continue;
+      if (!(f.d > 0.0)) continue;
+      // blocked by the disc, or by a joined neighbour or the bridge to it (3.14)
+      if (!f.blocked && !cluster_blocked(k, pose, ref, obstacles)) continue;
       best = d.h[k];
       cand = static_cast<int>(k);
     }
@@ -1034,6 +1112,12 @@ class Controller {
   void escape_advance(double dt) noexcept {
     if (esc_k_ >= 0) {
       esc_dir_ = esc_dir_next_;
+      if (esc_next_k_ >= 0 && esc_next_k_ != esc_k_ && !esc_clear_) {  // hand-over (3.14)
+        esc_k_ = esc_next_k_;
+        esc_stall_ = 0.0;
+        ++handovers_;
+        return;
+      }
       esc_stall_ = esc_blocked_ ? esc_stall_ + dt : std::max(0.0, esc_stall_ - dt);
       const bool stuck = esc_stall_ * params_.alpha >= kEscapeStuck;
       if (stuck && !esc_reverse_) {  // blocked: back out the other way round
@@ -1103,7 +1187,10 @@ class Controller {
   bool esc_blocked_ = false;  //!< the escape's own progress blocked (last evaluate)
   double esc_along_ = 0.0;    //!< the speed along the circle the escape asked for [m/s]
   bool esc_reverse_ = false;  //!< backing out the other way round after a blocked escape
+  bool esc_cluster_ = false;  //!< the path blocked by the escape disc's cluster (3.14)
+  int esc_next_k_ = -1;       //!< hand-over to this obstacle (3.14), or esc_k_
   std::uint64_t escapes_ = 0;
+  std::uint64_t handovers_ = 0;
   double w_prev_ = 0.0;
   bool reset_ = false;
   double t0_ = 0.0;

@@ -756,7 +756,7 @@ double peak_e1_after(const SimulationResult& r, double t_from) {
 // simulate() does), to read the escape's state: how many escapes started, and the step counts
 // with an escape on.
 struct EscapeTrace {
-  std::uint64_t escapes = 0;
+  std::uint64_t escapes = 0, handovers = 0;
   std::size_t escape_steps = 0, steps = 0;
   int last_obstacle = -2;
 };
@@ -779,6 +779,7 @@ EscapeTrace trace_escape(const ControllerParams& P, const Trajectory& ref, const
     pose = integrate_exact(pose, cmd.u, cmd.w, dt);
   }
   tr.escapes = c.escapes();
+  tr.handovers = c.escape_handovers();
   tr.last_obstacle = c.escape_obstacle();
   return tr;
 }
@@ -842,6 +843,60 @@ TEST_CASE("safe law: a robot parked on a safe circle escapes along it and tracks
     CHECK(tr.last_obstacle == -1);          // and ended
     MESSAGE(L.name << ": " << tr.escapes << " escapes, " << tr.escape_steps * 0.001
                    << " s escaping, final e1 " << r.e1.back() << " m, min clearance " << st.min_clearance);
+  }
+}
+
+TEST_CASE("safe law: a robot wedged between two joined safe discs escapes round the cluster (3.14)") {
+  // Campaign layouts that parked behind two safe discs 0.22-0.27 m apart, closer than the
+  // circulation circles of 3.13 allow to pass between (docs/safe_law.md#design-cluster): the
+  // straight path to the reference ran through the gap or the nearer disc, the escape round one
+  // disc ran into the other, backed out and ended blocked (sampling/1ms/7/00019: final e1 37 m;
+  // static/7/00011: 67 m, the run 3.13 left open). Every claim is asserted at every step.
+  const ControllerParams P = safe_params();
+  struct Layout {
+    std::string name;
+    Sinusoid ref;
+    std::vector<Obstacle> obs;
+    Pose start;
+    double t_final;
+  };
+  const std::vector<Layout> layouts = {
+      {"sampling/1ms/7/00019",
+       Sinusoid{0.5446553784711902, -7.799628579462734, 0.05057169350061609, 0.0, 0.0},
+       {make_obstacle(Vec2(53.70100453398025, 8.79618872830884), Vec2::Zero(), 1.0522315729907574,
+                      2.562717246680717),
+        make_obstacle(Vec2(46.461611907469646, 4.244546643437264), Vec2::Zero(),
+                      1.7997688500293436, 2.8696412094129027)},
+       Pose{5.703970089541241, -9.723006300030189, 1.1467930904025958}, 151.74475521012238},
+      {"static/7/00011",
+       Sinusoid{0.5197089199143647, 10.71908176179697, 0.03373713024691672, 0.0, 0.0},
+       {make_obstacle(Vec2(79.46763788565868, -7.489556010104186), Vec2::Zero(),
+                      1.6856453835085707, 2.3889506566150938),
+        make_obstacle(Vec2(88.25379783609364, -1.8788252522278133), Vec2::Zero(),
+                      1.3389362335265984, 2.470932672293475),
+        make_obstacle(Vec2(34.947852623108595, 5.349041825675666), Vec2::Zero(),
+                      1.1093400814179954, 2.1553861622513146),
+        make_obstacle(Vec2(9.427640737876477, 3.6521355155163104), Vec2::Zero(),
+                      1.4365221726400987, 2.036370421497308),
+        make_obstacle(Vec2(42.218519816260255, 8.69871087337641), Vec2::Zero(),
+                      1.8099372662453574, 2.7086203466491354)},
+       Pose{6.402196644457361, -10.300841576237426, 1.3378463362863782}, 201.5488371252688},
+  };
+  for (const Layout& L : layouts) {
+    CAPTURE(L.name);
+    LoopStats st;
+    int fails = 0;
+    const SimulationResult r = check_run(P, L.ref, L.obs, L.start, 0.001, L.t_final, st, fails);
+    CHECK(fails == 0);
+    REQUIRE(r.rows() > 0);
+    CHECK(r.e1.back() < 1.0);  // tracking at the end (37 m and 67 m without the cluster escape)
+    const EscapeTrace tr = trace_escape(P, L.ref, L.obs, L.start, 0.001, L.t_final);
+    CHECK(tr.handovers >= 1);  // the escape went on round the cluster
+    CHECK(tr.last_obstacle == -1);
+    MESSAGE(L.name << ": " << tr.escapes << " escapes, " << tr.handovers << " hand-overs, "
+                   << tr.escape_steps * 0.001 << " s escaping, final e1 " << r.e1.back()
+                   << " m, peak e1 after 20 s " << peak_e1_after(r, 20.0) << " m, min clearance "
+                   << st.min_clearance);
   }
 }
 

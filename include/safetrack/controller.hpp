@@ -166,8 +166,10 @@ class Controller {
   double escape_direction() const { return esc_dir_; }
   //! Safe law: how many escapes started since reset (3.13).
   std::uint64_t escapes() const { return escapes_; }
-  //! Safe law: the gate g in [0, 1] of the fast return (docs/safe_law.md, 3.14); 0 otherwise.
+  //! Safe law: the gate g in [0, 1] of the fast return (docs/safe_law.md, 3.15); 0 otherwise.
   double return_gate() const { return ret_gate_; }
+  //! Safe law: hand-overs of an escape from one disc of a cluster to the next (3.14).
+  std::uint64_t escape_handovers() const { return handovers_; }
   //! Safe law: the heading-weight scale lambda_o of obstacle k (1 unless the start was outside
   //! its safe set; docs/safe_law.md#start-outside).
   double heading_weight_scale(std::size_t k) const {
@@ -258,9 +260,12 @@ class Controller {
     esc_clear_ = false;
     esc_blocked_ = false;
     esc_reverse_ = false;
+    esc_cluster_ = false;
+    esc_next_k_ = -1;
     escapes_ = 0;
     ret_gate_ = ret_extra_ = 0.0;
     ret_clear_ = false;
+    handovers_ = 0;
     reset_ = true;
     return rep;
   }
@@ -312,7 +317,7 @@ class Controller {
       joint_filter(obstacles.size, st);                       // (u, w) filtered together
       absorber(te, ang, ref, st);                             // sigma of the auxiliary system
       escape_observe(te, ang, pose, ref, obstacles, st);      // deadlock detection (3.13)
-      return_observe(pose, ref, obstacles, st);               // room for the fast return (3.14)
+      return_observe(pose, ref, obstacles, st);               // room for the fast return (3.15)
     } else {
       cbf_rows(pose, obstacles);                              // (9)-(10)
       if (!std::isfinite(d.w_star) || !std::isfinite(d.u))
@@ -494,7 +499,7 @@ class Controller {
     // recovery form; zeta_ref = 0 for the other methods).
     if (!s1.transform.saturated) {
       d.a_surge -= (P.l_1 * s1.zeta_ref + s1.zeta_ref_dot) / s1.transform.lam;
-      // Safe law, 3.14: the fast return, L_1 -> l_1 + g (L_f - l_1) while nothing needs the room
+      // Safe law, 3.15: the fast return, L_1 -> l_1 + g (L_f - l_1) while nothing needs the room
       // (ret_extra_ = g (L_f - l_1), set by advance(); 0 otherwise and for the other methods).
       if (ret_extra_ > 0.0)
         d.a_surge += ret_extra_ * (s1.transform.zeta - s1.zeta_ref) / s1.transform.lam;
@@ -646,7 +651,7 @@ class Controller {
                          P.w_max};
     const PerformanceParams* base[2] = {&P.perf_1, &P.perf_2};
     const double rho_inf[2] = {2.0 * e1n, std::max(P.perf_2.rho_inf, w2)};
-    // The stand-off of the fast return (3.14): kReturnStandoff e1_n, raised so that the heading
+    // The stand-off of the fast return (3.15): kReturnStandoff e1_n, raised so that the heading
     // jitter from position noise and the bearing error from the delay at it,
     // (k sigma_p + t_d |p_d'(t0)|) / (e1 - k sigma_p), fit in the room of e2's limit band that
     // heading noise and delay leave, slack = rho_2inf - k sigma_phi - t_d w_max (none: e1_n).
@@ -876,6 +881,49 @@ class Controller {
     return std::sqrt(ex * ex + ey * ey);
   }
 
+  //! Whether the segments [a, b] and [c, e] cross (proper crossing or touching).
+  static bool segments_cross(double ax, double ay, double bx, double by, double cx, double cy,
+                             double ex, double ey) noexcept {
+    auto orient = [](double px, double py, double qx, double qy, double rx, double ry) {
+      return (qx - px) * (ry - py) - (qy - py) * (rx - px);
+    };
+    const double o1 = orient(ax, ay, bx, by, cx, cy), o2 = orient(ax, ay, bx, by, ex, ey);
+    const double o3 = orient(cx, cy, ex, ey, ax, ay), o4 = orient(cx, cy, ex, ey, bx, by);
+    return ((o1 <= 0.0 && o2 >= 0.0) || (o1 >= 0.0 && o2 <= 0.0)) &&
+           ((o3 <= 0.0 && o4 >= 0.0) || (o3 >= 0.0 && o4 <= 0.0));
+  }
+
+  //! The circulation radius d_e of obstacle k [m] (3.13): h~ = kEscapeSlack beta~ side-on.
+  double escape_radius(std::size_t k) const noexcept {
+    const RobustCbf& m = robust_memo_[k].value;
+    return std::sqrt(m.r * m.r + hw_lambda_[k] * (0.25 * m.beta + m.h_off) +
+                     kEscapeSlack * m.beta);
+  }
+
+  //! Obstacles k and j are *joined* (3.14) when their circulation circles (radius d_e) meet:
+  //! the escape round one cannot pass between them.
+  bool escape_joined(std::size_t k, std::size_t j, Span<Obstacle> obstacles) const noexcept {
+    const Vec2 dc = obstacles[j].position - obstacles[k].position;
+    const double s = escape_radius(k) + escape_radius(j);
+    return dc.squaredNorm() < s * s;
+  }
+
+  //! The straight path [p, p_d] blocked by the cluster of obstacle k other than by its own disc
+  //! (3.14): it meets the disc r~ of an obstacle joined to k, or crosses the bridge between
+  //! their centres (the union of the two circulation discs covers it). O(m).
+  bool cluster_blocked(std::size_t k, const Pose& pose, const ReferenceSample& ref,
+                       Span<Obstacle> obstacles) const noexcept {
+    const double px = pose.x, py = pose.y, qx = ref.position.x(), qy = ref.position.y();
+    const double kx = obstacles[k].position.x(), ky = obstacles[k].position.y();
+    for (std::size_t j = 0; j < obstacles.size; ++j) {
+      if (j == k || !escape_joined(k, j, obstacles)) continue;
+      const double jx = obstacles[j].position.x(), jy = obstacles[j].position.y();
+      if (segment_distance(px, py, qx, qy, jx, jy) < robust_memo_[j].value.r) return true;
+      if (segments_cross(px, py, qx, qy, kx, ky, jx, jy)) return true;
+    }
+    return false;
+  }
+
   //! The escape geometry around obstacle k: the robot's angle about it, the reference's, the
   //! distance, and r~ (of the last joint_rows).
   struct EscapeFrame {
@@ -908,22 +956,28 @@ class Controller {
     target_u_ = d.u_star;
     target_w_ = d.w_star;
     esc_dir_next_ = esc_dir_;
+    esc_next_k_ = esc_k_;
     esc_along_ = 0.0;
+    esc_cluster_ = false;
     if (esc_k_ < 0) return;
     const std::size_t k = static_cast<std::size_t>(esc_k_);
     if (k >= obstacles.size) return;  // the obstacle list changed: advance() ends the escape
     const EscapeFrame f = escape_frame(k, pose, ref, obstacles);
     if (!(f.d > 0.0)) return;
-    const RobustCbf& m = robust_memo_[k].value;
-    const double lam = hw_lambda_[k];
     // d_e: h~ = kEscapeSlack beta~ side-on (g = 1/4).
-    const double de =
-        std::sqrt(m.r * m.r + lam * (0.25 * m.beta + m.h_off) + kEscapeSlack * m.beta);
+    const double de = escape_radius(k);
     // Arc to the reference's angle in the escape's direction. The direction turns when the
     // reference's angle is more than kEscapeBack behind (and not near the antipode, where the
     // arc the long way is about as short); a smaller overshoot counts as 0 (hysteresis).
+    // Round a cluster whose other members block the path (3.14) the arc about this disc means
+    // nothing: the escape goes on round the cluster's outer boundary at its full speed, in its
+    // direction, handed over from disc to disc (escape_observe).
+    const bool cluster = cluster_blocked(k, pose, ref, obstacles);
+    esc_cluster_ = cluster;
     double gap = esc_dir_ * wrap_angle(f.psi_d - f.psi_r);
-    if (esc_reverse_) {  // the way back out of a blocked escape: the long way, no turning back
+    if (cluster) {
+      gap = 0.0;  // not used: the speed is the cap (below)
+    } else if (esc_reverse_) {  // the way back out of a blocked escape: the long way, no turning back
       if (gap < 0.0) gap += 2.0 * kPi;
     } else if (gap < 0.0) {
       if (gap > -kEscapeBack) {
@@ -956,7 +1010,8 @@ class Controller {
     const double q2 = qx * qx + qy * qy;
     const double qvx = ref.velocity.x() - o.velocity.x(), qvy = ref.velocity.y() - o.velocity.y();
     const double psi_d_dot = q2 > 0.0 ? (qx * qvy - qy * qvx) / q2 : 0.0;
-    const double along = std::clamp(dir * psi_d_dot * f.d + P.alpha * f.d * gap, 0.0, u_cap);
+    const double along =
+        cluster ? u_cap : std::clamp(dir * psi_d_dot * f.d + P.alpha * f.d * gap, 0.0, u_cap);
     esc_along_ = std::isfinite(along) ? along : 0.0;
     const double u = (std::isfinite(along) ? along : 0.0) * std::max(0.0, std::cos(err)) *
                      (esc_reverse_ ? -1.0 : 1.0);
@@ -998,7 +1053,28 @@ class Controller {
       // Also when the reference is within kEscapeNear e1_n: the reference leaving the disc
       // towards a robot that holds at its angle would run over it (e1 -> 0, phi_d turning by pi
       // within a step); the surge law's stand-off (3.1) backs off instead.
-      esc_clear_ = (!f.blocked && h_d >= 0.0) || te.e1 < kEscapeNear * e1_nominal_;
+      // Round a cluster (3.14) the path must also miss the discs joined to this one and the
+      // bridges to them (esc_cluster_, from escape_target of this step).
+      esc_clear_ = (!f.blocked && !esc_cluster_ && h_d >= 0.0) ||
+                   te.e1 < kEscapeNear * e1_nominal_;
+      // Hand-over (3.14): the circulation enters the circulation disc of another obstacle ahead
+      // (its centre on the side the escape moves to): go on round that one, in the same sense
+      // (the cluster's outer boundary keeps the cluster on the same side). The nearest one.
+      esc_next_k_ = esc_k_;
+      {
+        const double tx = -esc_dir_next_ * f.dy / f.d, ty = esc_dir_next_ * f.dx / f.d;
+        double best_j = 0.0;
+        for (std::size_t j = 0; j < obstacles.size; ++j) {
+          if (j == k) continue;
+          const double jx = obstacles[j].position.x() - pose.x;
+          const double jy = obstacles[j].position.y() - pose.y;
+          const double dj = std::sqrt(jx * jx + jy * jy);
+          const double room = dj - escape_radius(j);
+          if (!(room < best_j) || !(jx * tx + jy * ty > 0.0)) continue;
+          best_j = room;
+          esc_next_k_ = static_cast<int>(j);
+        }
+      }
       // The escape itself blocked (another disc in the way): its speed round p_o in its
       // direction below kStallShare of the speed asked for.
       const Obstacle& o = obstacles[k];
@@ -1020,7 +1096,9 @@ class Controller {
     for (std::size_t k = 0; k < obstacles.size; ++k) {
       if (jstate_[k] != JointRowState::active || !(d.h[k] < best)) continue;
       const EscapeFrame f = escape_frame(k, pose, ref, obstacles);
-      if (!f.blocked || !(f.d > 0.0)) continue;
+      if (!(f.d > 0.0)) continue;
+      // blocked by the disc, or by a joined neighbour or the bridge to it (3.14)
+      if (!f.blocked && !cluster_blocked(k, pose, ref, obstacles)) continue;
       best = d.h[k];
       cand = static_cast<int>(k);
     }
@@ -1044,22 +1122,22 @@ class Controller {
     }
   }
 
-  //! The fast return (3.14): its gate needs the way to the reference clear of each disc
+  //! The fast return (3.15): its gate needs the way to the reference clear of each disc
   //! enlarged by kReturnClear r~, e2 within kReturnQ2 of the middle of its band, and the gate
   //! rises from 0 to 1 within 1 / L_f; L_f (t_d + dt) <= kReturnPhase (the sensing's lag).
   static constexpr double kReturnClear = 0.25;
   static constexpr double kReturnQ2 = 0.5;
   static constexpr double kReturnPhase = 0.2;
-  //! While the gate is up, e1's target is lowered to kReturnStandoff e1_n (3.14).
+  //! While the gate is up, e1's target is lowered to kReturnStandoff e1_n (3.15).
   static constexpr double kReturnStandoff = 0.5;
-  //! e1's target (3.14): e1_n, lowered as the fast return's gate g rises,
+  //! e1's target (3.15): e1_n, lowered as the fast return's gate g rises,
   //! max(e1_low, e1_n (1 - g (1 - kReturnStandoff))), e1_low the fast return's stand-off.
   double e1_target() const noexcept {
     if (!(ret_gate_ > 0.0)) return e1_nominal_;
     return std::max(e1_low_, e1_nominal_ * (1.0 - ret_gate_ * (1.0 - kReturnStandoff)));
   }
 
-  //! Safe law, evaluate(): whether nothing needs the room this step (3.14): the filter left the
+  //! Safe law, evaluate(): whether nothing needs the room this step (3.15): the filter left the
   //! target unchanged and was feasible, no escape runs or is pending, neither error is
   //! saturated, |q_2| <= kReturnQ2, and the segment to the reference misses every robust disc
   //! enlarged by kReturnClear r~ (so does the reference itself).
@@ -1084,7 +1162,7 @@ class Controller {
     ret_clear_ = true;
   }
 
-  //! Safe law, advance(): the gate g of the fast return (3.14) rises at L_f while the last
+  //! Safe law, advance(): the gate g of the fast return (3.15) rises at L_f while the last
   //! evaluate() found the room clear and drops to 0 otherwise; ret_extra_ = g (L_f - l_1).
   double return_gain(double dt) const noexcept {
     const ControllerParams& P = params_;
@@ -1112,6 +1190,12 @@ class Controller {
   void escape_advance(double dt) noexcept {
     if (esc_k_ >= 0) {
       esc_dir_ = esc_dir_next_;
+      if (esc_next_k_ >= 0 && esc_next_k_ != esc_k_ && !esc_clear_) {  // hand-over (3.14)
+        esc_k_ = esc_next_k_;
+        esc_stall_ = 0.0;
+        ++handovers_;
+        return;
+      }
       esc_stall_ = esc_blocked_ ? esc_stall_ + dt : std::max(0.0, esc_stall_ - dt);
       const bool stuck = esc_stall_ * params_.alpha >= kEscapeStuck;
       if (stuck && !esc_reverse_) {  // blocked: back out the other way round
@@ -1161,7 +1245,7 @@ class Controller {
   std::vector<RobustMemo> robust_memo_;  //!< per obstacle slot (safe law)
   PerformanceParams perf_[2];  //!< the performance functions in use (see performance())
   double e1_nominal_ = 0.0;    //!< safe law: e1_n [m]
-  double e1_low_ = 0.0;        //!< safe law: the fast return's stand-off (3.14) [m]
+  double e1_low_ = 0.0;        //!< safe law: the fast return's stand-off (3.15) [m]
   double e2_last_ = 0.0;       //!< safe law: lifted e2 of the last step [rad]
   std::uint64_t rewinds_ = 0;  //!< safe law: branch switches of e2 since reset (3.11)
   double dt_hold_ = 0.0;       //!< the hold interval of the current step (0 for evaluate alone)
@@ -1182,11 +1266,14 @@ class Controller {
   bool esc_blocked_ = false;  //!< the escape's own progress blocked (last evaluate)
   double esc_along_ = 0.0;    //!< the speed along the circle the escape asked for [m/s]
   bool esc_reverse_ = false;  //!< backing out the other way round after a blocked escape
+  bool esc_cluster_ = false;  //!< the path blocked by the escape disc's cluster (3.14)
+  int esc_next_k_ = -1;       //!< hand-over to this obstacle (3.14), or esc_k_
   std::uint64_t escapes_ = 0;
-  //! Safe law, the fast return (3.14): the gate g in [0, 1], g (L_f - l_1) [1/s] (used by the
+  //! Safe law, the fast return (3.15): the gate g in [0, 1], g (L_f - l_1) [1/s] (used by the
   //! surge law), and whether the last evaluate() found nothing that needs the room.
   double ret_gate_ = 0.0, ret_extra_ = 0.0;
   bool ret_clear_ = false;
+  std::uint64_t handovers_ = 0;
   double w_prev_ = 0.0;
   bool reset_ = false;
   double t0_ = 0.0;

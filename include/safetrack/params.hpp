@@ -119,8 +119,8 @@ struct Field {
   X(double, return_rate, 0.0, ranges::non_negative, "1/s",                                      \
     "safe law: L_1 of the surge law while nothing needs the room (filter inactive, the way to "  \
     "the reference clear of every safe disc, e2 in the middle of its band), capped by the "      \
-    "sensing, 0.2 / (sensing_delay + dt); at most l_1 (0: off): l_1 always "                     \
-    "(docs/safe_law.md, 3.14)")
+    "sensing, 0.2 / (sensing_delay + dt); a value <= l_1 (default 0) keeps l_1 always "                     \
+    "(docs/safe_law.md, 3.15)")
 // clang-format on
 
 //! Controller parameters: a plain struct generated from SAFETRACK_CONTROLLER_PARAMS (see the

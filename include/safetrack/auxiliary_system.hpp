@@ -69,4 +69,20 @@ inline double eta_step_exact(double eta, double c, double kappa, double tau, dou
   return std::max(next, 0.0);
 }
 
+//! eta_step_exact with one exponential instead of two (the safe law's advance, docs/safe_law.md
+//! 3.14): keep = e^(-x) is taken as 1 - gain, gain = 1 - e^(-x) = -expm1(-x), which is within
+//! 1.2e-16 of it (absolute); the result is still the convex combination of eta and tau / kappa,
+//! so it stays in [min(eta, tau/kappa), max(eta, tau/kappa)] and eta >= 0 is kept.
+inline double eta_step_one_exp(double eta, double c, double kappa, double tau, double dt) {
+  const double x = c * kappa * dt;
+  const double target = tau / kappa;
+  if (!(x < 700.0)) return target;  // also x = inf or NaN
+  if (target == 0.0) {              // as eta_step_exact: at rest, or a pure decay
+    if (eta == 0.0) return 0.0;
+    return std::max(eta * std::exp(-x) + 0.0, 0.0);
+  }
+  const double gain = -std::expm1(-x);
+  return std::max(eta * (1.0 - gain) + target * gain, 0.0);
+}
+
 }  // namespace safetrack

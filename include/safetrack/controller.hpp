@@ -98,7 +98,11 @@ struct Diagnostics {
   //! Set the number of obstacles of this step; n <= capacity, so this never allocates. No work
   //! when n is the current size (the elements keep their values: the step overwrites them).
   void resize(std::size_t n) noexcept {
-    if (n == n_obstacles && h.size() == n) return;
+    if (n != n_obstacles || h.size() != n) resize_to(n);  // the test inlined, the work not
+  }
+
+ private:
+  void resize_to(std::size_t n) noexcept {
     for (auto* v : {&h, &a, &b, &distance, &tau_o, &violation}) v->resize(n);
     active.resize(n);
     infeasible.resize(n);
@@ -295,7 +299,9 @@ class Controller {
     d.resize(obstacles.size);  // every per-obstacle element is written below
 
     const TrackingErrors te = guarded_errors(pose, ref, st);  // (2)
-    const ErrorAngles ang(te.phi_d, te.e2);                   // cos, sin of phi_d and e2, once
+    // cos, sin of phi_d and e2, once (the safe law: from those of phi, 3.14)
+    const ErrorAngles ang =
+        params_.method == Method::safe ? safe_angles(pose, te, st) : ErrorAngles(te.phi_d, te.e2);
     obstacle_input(pose, obstacles);                          // tau of (7)
     funnels(te, t - t0_, st);                                 // (3), (4), (6), eta' of (7)
     surge_law(te, ang, ref, st);                              // u* of (8), |u| <= u_max
@@ -341,21 +347,29 @@ class Controller {
       }
       escape_advance(dt);
     }
-    if (params_.method != Method::inflexible && timed) {
-      const double kappa[2] = {params_.kappa_1, params_.kappa_2};
-      for (int i = 0; i < 2; ++i) {
-        const ErrorSignals& s = diag_.err[i];
-        // sigma = 0 except for the safe law (tau + 0.0 == tau: the other methods are unchanged).
-        eta_[2 * i] = eta_step_exact(eta_[2 * i], s.gain_r, kappa[i], s.tau_r + s.sigma_r, dt);
-        eta_[2 * i + 1] =
-            eta_step_exact(eta_[2 * i + 1], s.gain_l, kappa[i], s.tau_l + s.sigma_l, dt);
-      }
+    if (params_.method == Method::safe && timed) {
+      advance_eta(dt, eta_step_one_exp);  // one exponential per side (3.14)
+    } else if (params_.method != Method::inflexible && timed) {
+      advance_eta(dt, eta_step_exact);
     }
     // (also without a time step: e2_last_ above is the lifted value the next evaluate starts from)
     if (params_.method == Method::safe && std::abs(e2_last_) > kRewind) rewind_e2();
   }
 
  private:
+  //! eta over dt [s] by the exact frozen-gain step `update` of eq. (7), with the gains and
+  //! inputs of the last evaluate().
+  template <class Update>
+  void advance_eta(double dt, Update update) noexcept {
+    const double kappa[2] = {params_.kappa_1, params_.kappa_2};
+    for (int i = 0; i < 2; ++i) {
+      const ErrorSignals& s = diag_.err[i];
+      // sigma = 0 except for the safe law (tau + 0.0 == tau: the other methods are unchanged).
+      eta_[2 * i] = update(eta_[2 * i], s.gain_r, kappa[i], s.tau_r + s.sigma_r, dt);
+      eta_[2 * i + 1] = update(eta_[2 * i + 1], s.gain_l, kappa[i], s.tau_l + s.sigma_l, dt);
+    }
+  }
+
   Command fail(std::uint32_t st) noexcept {
     diag_.status = st;
     diag_.u = diag_.w = diag_.u_star = diag_.w_star = diag_.w_opt = 0.0;
@@ -387,7 +401,8 @@ class Controller {
   //! Eq. (2); while e1 < e1_min, phi_d is held at its last value (status e1_floor).
   TrackingErrors guarded_errors(const Pose& pose, const ReferenceSample& ref,
                                 std::uint32_t& st) noexcept {
-    TrackingErrors te = tracking_errors(pose, ref.position);
+    TrackingErrors te = params_.method == Method::safe ? tracking_errors_sqrt(pose, ref.position)
+                                                       : tracking_errors(pose, ref.position);
     if (te.e1 < params_.e1_min) {
       st |= status::e1_floor;
       te.phi_d = phi_d_last_;
@@ -441,26 +456,6 @@ class Controller {
       s.ebar_l = fb.ebar_l;
       s.transform = transform_error(s.e, s.ebar_r, s.ebar_l, P.q_max);
       if (s.transform.saturated) st |= status::bound_violation;
-      s.zeta_ref = s.zeta_ref_dot = 0.0;
-      if (P.method == Method::safe) {  // zeta of the nominal value, q clipped to +-kRefQ[i]
-        const double S = s.ebar_r + s.ebar_l;
-        const double nominal = i == 0 ? e1_nominal_ : 0.0;
-        const double q = S > 0.0 ? (2.0 * nominal - s.ebar_r + s.ebar_l) / S : 0.0;
-        const bool clipped = !(std::abs(q) < kRefQ[i]);
-        s.zeta_ref = std::tan(0.5 * kPi * std::clamp(q, -kRefQ[i], kRefQ[i]));
-        if (i == 0 && !clipped) {
-          // d zeta(e_n; ebar_r, ebar_l) / dt, the partials of eq. (6) at e = e_n (section 5).
-          const AuxiliaryGains g = auxiliary_gains(s.e, s.ebar_r, s.ebar_l);
-          // eta' without sigma: feeding sigma forward closes a loop (sigma widens the band,
-          // which moves zeta_ref, which raises A and so sigma) that diverges.
-          const double er = eta_rate(g.c_r, kappa[i], s.eta_r, s.tau_r);
-          const double el = eta_rate(g.c_l, kappa[i], s.eta_l, s.tau_l);
-          const double f = (1.0 + s.zeta_ref * s.zeta_ref) * kPi / (S * S);
-          const double zd = -f * (nominal + s.ebar_l) * (s.inflexible.e_r_dot + er) +
-                            f * (s.ebar_r - nominal) * (s.inflexible.e_l_dot + el);
-          s.zeta_ref_dot = std::isfinite(zd) ? zd : 0.0;
-        }
-      }
       if (flexible) {
         const AuxiliaryGains g = auxiliary_gains(s.e, s.ebar_r, s.ebar_l);
         s.gain_r = g.c_r;
@@ -470,6 +465,24 @@ class Controller {
       } else {
         s.gain_r = s.gain_l = 0.0;
         s.eta_r_dot = s.eta_l_dot = 0.0;
+      }
+      s.zeta_ref = s.zeta_ref_dot = 0.0;
+      if (P.method == Method::safe) {  // zeta of the nominal value, q clipped to +-kRefQ[i]
+        const double S = s.ebar_r + s.ebar_l;
+        const double nominal = i == 0 ? e1_nominal_ : 0.0;
+        const double q = S > 0.0 ? (2.0 * nominal - s.ebar_r + s.ebar_l) / S : 0.0;
+        const bool clipped = !(std::abs(q) < kRefQ[i]);
+        s.zeta_ref = std::tan(0.5 * kPi * std::clamp(q, -kRefQ[i], kRefQ[i]));
+        if (i == 0 && !clipped) {
+          // d zeta(e_n; ebar_r, ebar_l) / dt, the partials of eq. (6) at e = e_n (section 5),
+          // with eta' of (7) without sigma (the safe law is flexible: the rates just computed):
+          // feeding sigma forward closes a loop (sigma widens the band, which moves zeta_ref,
+          // which raises A and so sigma) that diverges.
+          const double f = (1.0 + s.zeta_ref * s.zeta_ref) * kPi / (S * S);
+          const double zd = -f * (nominal + s.ebar_l) * (s.inflexible.e_r_dot + s.eta_r_dot) +
+                            f * (s.ebar_r - nominal) * (s.inflexible.e_l_dot + s.eta_l_dot);
+          s.zeta_ref_dot = std::isfinite(zd) ? zd : 0.0;
+        }
       }
     }
   }
@@ -670,12 +683,35 @@ class Controller {
     return {hold, u_lim, kNoiseSigmas * P.heading_noise + hold * w_lim};
   }
 
+  //! Safe law (docs/safe_law.md, 3.14): cos and sin of the heading phi with the step's one sincos
+  //! (kept in cos_phi_, sin_phi_ for the CBF rows and the escape), and those of phi_d and e2
+  //! from them without one, by eq. (2) and the difference formulas (e2 = phi_d - phi mod 2 pi,
+  //! on any branch of the lifted e2):
+  //!   cos phi_d = x_e / e1,  sin phi_d = y_e / e1,
+  //!   cos e2 = cos phi_d cos phi + sin phi_d sin phi,  sin e2 = sin phi_d cos phi - cos phi_d sin phi.
+  //! While e1 < e1_min (status e1_floor) phi_d is the held value: its own cos and sin.
+  ErrorAngles safe_angles(const Pose& pose, const TrackingErrors& te, std::uint32_t st) noexcept {
+    cos_phi_ = std::cos(pose.phi);
+    sin_phi_ = std::sin(pose.phi);
+    ErrorAngles a;
+    if (st & status::e1_floor) {
+      a.cos_phi_d = std::cos(te.phi_d);
+      a.sin_phi_d = std::sin(te.phi_d);
+    } else {  // e1 >= e1_min > 0
+      a.cos_phi_d = te.xe / te.e1;
+      a.sin_phi_d = te.ye / te.e1;
+    }
+    a.cos_e2 = a.cos_phi_d * cos_phi_ + a.sin_phi_d * sin_phi_;
+    a.sin_e2 = a.sin_phi_d * cos_phi_ - a.cos_phi_d * sin_phi_;
+    return a;
+  }
+
   //! Safe law: the asymmetric CBF row of every obstacle with the measurement-robust margin
   //! (docs/safe_law.md#robust-cbf), in (u, w); d.h is the robust h~.
   void joint_rows(const Pose& pose, Span<Obstacle> obstacles) noexcept {
     Diagnostics& d = diag_;
     const ControllerParams& P = params_;
-    const double cphi = std::cos(pose.phi), sphi = std::sin(pose.phi);
+    const double cphi = cos_phi_, sphi = sin_phi_;  // of pose.phi, from safe_angles()
     const MarginInputs mi = margin_inputs();
     const double hold = mi.hold, u_lim = mi.u_lim, eps_phi = mi.eps_phi;
     for (std::size_t k = 0; k < obstacles.size; ++k) {
@@ -793,12 +829,13 @@ class Controller {
     f.modified = res.modified;
     f.violated = res.violated;
     f.max_violation = res.max_violation;
+    const double u = d.u, w = d.w;  // (held in registers: the stores below may alias d.u)
     for (std::size_t k = 0; k < n; ++k) {
       // (a_u u + a_w w - b)_+ at the applied (u, w): from the solve, unless it was solved again.
-      if (reordered) d.violation[k] = std::max(0.0, ju_[k] * d.u + jw_[k] * d.w - jb_[k]);
+      if (reordered) d.violation[k] = std::max(0.0, ju_[k] * u + jw_[k] * w - jb_[k]);
       d.infeasible[k] = jstate_[k] == JointRowState::dropped;
       d.active[k] = jstate_[k] == JointRowState::active;
-      d.b[k] = jb_[k] - ju_[k] * d.u;
+      d.b[k] = jb_[k] - ju_[k] * u;
     }
   }
 
@@ -877,6 +914,17 @@ class Controller {
     f.blocked = segment_distance(pose.x, pose.y, ref.position.x(), ref.position.y(), ox, oy) < f.r;
     return f;
   }
+  //! escape_frame(k).blocked && escape_frame(k).d > 0 without the two angles (the deadlock
+  //! candidates' test, 3.13).
+  bool blocks_path(std::size_t k, const Pose& pose, const ReferenceSample& ref,
+                   Span<Obstacle> obstacles) const noexcept {
+    const Obstacle& o = obstacles[k];
+    const double ox = o.position.x(), oy = o.position.y();
+    const double dx = pose.x - ox, dy = pose.y - oy;
+    if (!(std::sqrt(dx * dx + dy * dy) > 0.0)) return false;
+    return segment_distance(pose.x, pose.y, ref.position.x(), ref.position.y(), ox, oy) <
+           robust_memo_[k].value.r;
+  }
 
   //! Safe law: the filter's target, (u*, w*), or while escaping a deadlock (3.13) the nominal
   //! that circulates along the safe circle of the blocking obstacle towards the reference.
@@ -940,8 +988,8 @@ class Controller {
     const double u = (std::isfinite(along) ? along : 0.0) * std::max(0.0, std::cos(err)) *
                      (esc_reverse_ ? -1.0 : 1.0);
     // Feed-forward: the rate of the robot's angle about the obstacle at u.
-    const double rvx = u * std::cos(pose.phi) - o.velocity.x();
-    const double rvy = u * std::sin(pose.phi) - o.velocity.y();
+    const double rvx = u * cos_phi_ - o.velocity.x();
+    const double rvy = u * sin_phi_ - o.velocity.y();
     const double psi_dot = (f.dx * rvy - f.dy * rvx) / (f.d * f.d);
     const double w = psi_dot + P.l_2 * err;
     if (std::isfinite(u) && std::isfinite(w)) {
@@ -981,8 +1029,8 @@ class Controller {
       // The escape itself blocked (another disc in the way): its speed round p_o in its
       // direction below kStallShare of the speed asked for.
       const Obstacle& o = obstacles[k];
-      const double rvx = d.u * std::cos(pose.phi) - o.velocity.x();
-      const double rvy = d.u * std::sin(pose.phi) - o.velocity.y();
+      const double rvx = d.u * cos_phi_ - o.velocity.x();
+      const double rvy = d.u * sin_phi_ - o.velocity.y();
       const double moved = esc_dir_next_ * (f.dx * rvy - f.dy * rvx) / f.d;
       // (the speed asked for along the circle, also while the nominal turns in place first)
       esc_blocked_ = esc_along_ > stall_speed(ref) && moved < kStallShare * esc_along_;
@@ -998,8 +1046,7 @@ class Controller {
     double best = kInf;
     for (std::size_t k = 0; k < obstacles.size; ++k) {
       if (jstate_[k] != JointRowState::active || !(d.h[k] < best)) continue;
-      const EscapeFrame f = escape_frame(k, pose, ref, obstacles);
-      if (!f.blocked || !(f.d > 0.0)) continue;
+      if (!blocks_path(k, pose, ref, obstacles)) continue;
       best = d.h[k];
       cand = static_cast<int>(k);
     }
@@ -1007,8 +1054,8 @@ class Controller {
     const std::size_t k = static_cast<std::size_t>(cand);
     const EscapeFrame f = escape_frame(k, pose, ref, obstacles);
     const Obstacle& o = obstacles[k];
-    const double rvx = d.u * std::cos(pose.phi) - o.velocity.x();
-    const double rvy = d.u * std::sin(pose.phi) - o.velocity.y();
+    const double rvx = d.u * cos_phi_ - o.velocity.x();
+    const double rvy = d.u * sin_phi_ - o.velocity.y();
     const double v_t = (f.dx * rvy - f.dy * rvx) / f.d;  // counterclockwise speed round p_o
     const double gap = wrap_angle(f.psi_d - f.psi_r);
     const bool tie = !(std::abs(gap) < kPi - kEscapeTie);
@@ -1018,7 +1065,7 @@ class Controller {
     if (!tie) {
       esc_candidate_dir_ = gap >= 0.0 ? 1.0 : -1.0;
     } else {  // near the antipode: the way the robot heads (counterclockwise: +1)
-      const double cross = f.dx * std::sin(pose.phi) - f.dy * std::cos(pose.phi);
+      const double cross = f.dx * sin_phi_ - f.dy * cos_phi_;
       esc_candidate_dir_ = cross >= 0.0 ? 1.0 : -1.0;
     }
   }
@@ -1094,6 +1141,8 @@ class Controller {
   //! obstacle (-1: none) and direction (+1 counterclockwise about it); the stall timer [s]; from
   //! the last evaluate(): the candidate obstacle and direction and whether the escape may end.
   double target_u_ = 0.0, target_w_ = 0.0;
+  //! Safe law: cos and sin of the heading of this step, from safe_angles() (3.14).
+  double cos_phi_ = 1.0, sin_phi_ = 0.0;
   int esc_k_ = -1;
   double esc_dir_ = 1.0, esc_dir_next_ = 1.0;
   double esc_stall_ = 0.0;

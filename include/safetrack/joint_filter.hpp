@@ -81,6 +81,8 @@ class JointFilter {
     isw_ = 1.0 / sw_;
     U_ = su_ * cfg_.u_max;  // inf stays inf; 0 stays 0
     W_ = sw_ * cfg_.w_max;
+    u_sat_ = std::isfinite(cfg_.u_max) ? cfg_.u_max * (1.0 - 1e-15) : kInf;
+    w_sat_ = std::isfinite(cfg_.w_max) ? cfg_.w_max * (1.0 - 1e-15) : kInf;
   }
 
   const JointFilterConfig& config() const { return cfg_; }
@@ -151,11 +153,13 @@ class JointFilter {
       // first rescaled by a power of two (exact), so that no product below overflows or underflows.
       double au = a_u[k], aw = a_w[k], bb = b[k];
       const double m = std::max(std::abs(au), std::abs(aw));
-      if (m == 0.0) {
-        r.state = bb >= 0.0 ? RowKind::vacuous : RowKind::zero_violated;
-        continue;
-      }
-      if (!(m >= 1e-100 && m <= 1e100)) {
+      // (the exceptions, zero row and rescaled b out of range, tested only off the usual range)
+      const bool rescaled = !(m >= 1e-100 && m <= 1e100);
+      if (rescaled) {
+        if (m == 0.0) {
+          r.state = bb >= 0.0 ? RowKind::vacuous : RowKind::zero_violated;
+          continue;
+        }
         const int e = std::ilogb(m);
         au = std::ldexp(au, -e);
         aw = std::ldexp(aw, -e);
@@ -167,11 +171,11 @@ class JointFilter {
       r.aw = aw;
       r.b = bb;
       r.l1 = std::abs(au) + std::abs(aw);
-      if (bb == kInf) {
+      if (rescaled && bb == kInf) {  // b is finite (checked above) unless rescaled
         r.state = RowKind::vacuous;
         continue;
       }
-      if (bb == -kInf) {
+      if (rescaled && bb == -kInf) {
         r.state = RowKind::inconsistent;
         continue;
       }
@@ -244,8 +248,8 @@ class JointFilter {
     res.u = u;
     res.w = w;
     res.modified = (u != u_star) || (w != w_star);
-    res.u_saturated = std::isfinite(cfg_.u_max) && std::abs(u) >= cfg_.u_max * (1.0 - 1e-15);
-    res.w_saturated = std::isfinite(cfg_.w_max) && std::abs(w) >= cfg_.w_max * (1.0 - 1e-15);
+    res.u_saturated = std::abs(u) >= u_sat_;  // (u, w finite: never for an infinite limit)
+    res.w_saturated = std::abs(w) >= w_sat_;
     const double zu = su_ * u, zw = sw_ * w;
     for (std::size_t k = 0; k < n; ++k) {
       const Row& r = rows_[k];
@@ -321,6 +325,7 @@ class JointFilter {
   std::vector<Row> rows_;
   std::vector<Kept> kept_;
   double su_ = 1.0, sw_ = 1.0, isu_ = 1.0, isw_ = 1.0, U_ = kInf, W_ = kInf;
+  double u_sat_ = kInf, w_sat_ = kInf;  //!< |u|, |w| at or above these: saturated (1e-15 relative)
 };
 
 }  // namespace safetrack

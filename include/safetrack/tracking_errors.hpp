@@ -28,6 +28,18 @@ inline TrackingErrors tracking_errors(const Pose& pose, const Vec2& p_d) {
   return e;
 }
 
+//! Eq. (2) with e1 = sqrt(xe^2 + ye^2) in place of hypot (the safe law's step, docs/safe_law.md
+//! 3.14: within an ulp of it, and no overflow for |p_d - p| below 1e154 m).
+inline TrackingErrors tracking_errors_sqrt(const Pose& pose, const Vec2& p_d) {
+  TrackingErrors e;
+  e.xe = p_d.x() - pose.x;
+  e.ye = p_d.y() - pose.y;
+  e.e1 = std::sqrt(e.xe * e.xe + e.ye * e.ye);
+  e.phi_d = std::atan2(e.ye, e.xe);
+  e.e2 = wrap_angle(e.phi_d - pose.phi);
+  return e;
+}
+
 //! cos and sin of phi_d and e2 at one instant: a controller step evaluates each once and passes
 //! them to the laws below (the overloads taking angles compute them on the spot).
 struct ErrorAngles {

@@ -33,6 +33,7 @@
 #include "safetrack/status.hpp"
 #include "safetrack/tracking_errors.hpp"
 #include "safetrack/types.hpp"
+#include "safetrack/unicycle.hpp"
 
 namespace safetrack {
 
@@ -73,6 +74,10 @@ struct ErrorSignals {
 struct Diagnostics {
   double t = 0.0;
   Pose pose;             //!< the pose the step was computed from
+  //! The pose the tracking errors (2) were computed from: `pose`, or for the safe law with a
+  //! declared sensing_delay that pose moved on by the commands of the last sensing_delay seconds
+  //! (docs/safe_law.md#design-delay). The CBF rows always use `pose`.
+  Pose tracking_pose;
   ErrorSignals err[2];   //!< [0] distance error e1, [1] heading error e2
   double phi_d = 0.0;    //!< desired heading (held while e1 < e1_min) [rad]
   double phi_d_dot = 0.0;  //!< [rad/s], with the applied u
@@ -245,6 +250,8 @@ class Controller {
     phi_d_last_ = te.phi_d;
     e2_last_ = te.e2;
     rewinds_ = 0;
+    hist_n_ = 0;
+    hist_head_ = 0;
     // Safe law: the heading weights of a start outside a safe set are chosen by the first step
     // (it knows the hold interval the margin needs; docs/safe_law.md#start-outside).
     std::fill(hw_lambda_.begin(), hw_lambda_.end(), 1.0);
@@ -266,7 +273,7 @@ class Controller {
                double dt) noexcept {
     if (!(dt > 0.0) || !std::isfinite(dt)) {
       diag_.t = t;
-      diag_.pose = pose;
+      diag_.pose = diag_.tracking_pose = pose;
       return refuse(status::invalid_input);
     }
     dt_hold_ = dt;
@@ -283,7 +290,7 @@ class Controller {
                    Span<Obstacle> obstacles) noexcept {
     Diagnostics& d = diag_;
     d.t = t;
-    d.pose = pose;
+    d.pose = d.tracking_pose = pose;
     d.status = status::ok;
     if (!reset_) return refuse(status::not_reset);
     if (obstacles.size > params_.max_obstacles) return refuse(status::too_many_obstacles);
@@ -294,7 +301,8 @@ class Controller {
     std::uint32_t st = status::ok;
     d.resize(obstacles.size);  // every per-obstacle element is written below
 
-    const TrackingErrors te = guarded_errors(pose, ref, st);  // (2)
+    d.tracking_pose = tracking_pose(pose);                    // delay predictor (3.14)
+    const TrackingErrors te = guarded_errors(d.tracking_pose, ref, st);  // (2)
     const ErrorAngles ang(te.phi_d, te.e2);                   // cos, sin of phi_d and e2, once
     obstacle_input(pose, obstacles);                          // tau of (7)
     funnels(te, t - t0_, st);                                 // (3), (4), (6), eta' of (7)
@@ -332,6 +340,12 @@ class Controller {
     phi_d_last_ = diag_.phi_d;  // held value while e1 < e1_min
     e2_last_ = diag_.err[1].e;  // the lifted e2 of the safe law
     const bool timed = dt > 0.0 && std::isfinite(dt);
+    if (params_.method == Method::safe && timed && params_.sensing_delay > 0.0) {
+      // the command just computed acts over [t, t + dt]: the delay predictor's history (3.14)
+      hist_head_ = (hist_head_ + 1) % kHistory;
+      hist_[hist_head_] = HeldCommand{diag_.u, diag_.w, dt};
+      if (hist_n_ < kHistory) ++hist_n_;
+    }
     if (params_.method == Method::safe && timed) {
       for (std::size_t k = 0; k < diag_.n_obstacles; ++k) {  // lambda' of the last evaluate()
         double& lam = hw_lambda_[k];
@@ -382,6 +396,31 @@ class Controller {
     for (const Obstacle& o : obstacles)
       if (!obstacle_valid(o)) return false;
     return true;
+  }
+
+  //! Safe law with a declared sensing_delay t_d (docs/safe_law.md#design-delay): the measured
+  //! pose is t_d old, so move it on by the commands held over the last t_d seconds (the exact
+  //! arcs of eq. 1, oldest first; the oldest one only for the part of its hold inside t_d). With
+  //! fewer than t_d seconds of history (after reset, or more than kHistory commands in t_d) only
+  //! the history there is. The measured pose itself for every other method and t_d = 0.
+  Pose tracking_pose(const Pose& pose) const noexcept {
+    if (params_.method != Method::safe || !(params_.sensing_delay > 0.0) || hist_n_ == 0)
+      return pose;
+    double left = params_.sensing_delay;
+    std::size_t n = 0;  // newest n commands cover t_d (the oldest of them partly)
+    while (n < hist_n_ && left > 1e-12 * params_.sensing_delay) {
+      left -= hist_[(hist_head_ + kHistory - n) % kHistory].dt;
+      ++n;
+    }
+    Pose p = pose;
+    for (std::size_t j = n; j-- > 0;) {
+      const HeldCommand& c = hist_[(hist_head_ + kHistory - j) % kHistory];
+      // the oldest command acted only for the part of its hold within t_d (left <= 0 is the
+      // part of it before t - t_d)
+      const double h = (j + 1 == n && left < 0.0) ? c.dt + left : c.dt;
+      if (h > 0.0) p = integrate_exact(p, c.u, c.w, h);
+    }
+    return p;
   }
 
   //! Eq. (2); while e1 < e1_min, phi_d is held at its last value (status e1_floor).
@@ -1111,6 +1150,14 @@ class Controller {
   std::array<double, 4> eta_{0.0, 0.0, 0.0, 0.0};
   double u_prev_ = 0.0;
   double phi_d_last_ = 0.0;
+  //! Safe law with sensing_delay > 0: the last commands and their holds, newest at hist_head_
+  //! (a ring of kHistory; the delay predictor of 3.14 reads the newest that cover t_d).
+  struct HeldCommand {
+    double u = 0.0, w = 0.0, dt = 0.0;
+  };
+  static constexpr std::size_t kHistory = 256;
+  std::array<HeldCommand, kHistory> hist_{};
+  std::size_t hist_head_ = 0, hist_n_ = 0;
 };
 
 }  // namespace safetrack

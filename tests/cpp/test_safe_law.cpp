@@ -361,8 +361,10 @@ struct LoopStats {
 
 // One closed-loop run of the safe law with every claim asserted at every step; returns the run.
 SimulationResult check_run(const ControllerParams& P, const Trajectory& ref, const std::vector<Obstacle>& obs, const Pose& start,
-               double dt, double t_final, LoopStats& st, int& fails) {
+               double dt, double t_final, LoopStats& st, int& fails,
+               const SensorParams* sensor = nullptr) {
   SimulationOptions opt;
+  if (sensor) opt.sensing = *sensor;
   opt.dt = dt;
   opt.t_final = t_final;
   opt.stop_on = status::zero_command | status::bound_violation;
@@ -740,6 +742,81 @@ TEST_CASE("safe law: sampled at 10 ms, a fast catch-up does not run over the ref
   for (std::size_t k = 0; k < r.rows(); ++k)
     if (r.t[k] >= 100.0 && r.t[k] <= 115.0) min_late = std::min(min_late, r.e1[k]);
   CHECK(min_late > 0.03);  // e1_n / 2 ~ 0.06 m here (0.002 m without the cap)
+}
+
+TEST_CASE("safe law: under a 30 ms measurement delay the tracking errors are predicted over it (3.14)") {
+  // Campaign layouts sensing/delay-30ms/11/00073 and 11/00011 (docs/safe_law.md#design-delay):
+  // the pose arrives 30 ms old. In 00073 the robot caught up at u_max; the one-step cap of 3.12
+  // saw an e1 0.09 m too large, the true e1 fell to 0.009 m and e2 left its funnel (t = 28.2 s).
+  // In 00011 e2 came back from -1.1 rad at w_max; the law saw it 0.06 rad late, overshot, and the
+  // measured e2 left its band (t = 28.3 s). With the pose moved on by the commands of the last
+  // 30 ms both complete, every claim asserted at every step on the true pose and errors, and
+  // no step stops on a measured bound (check_run stops on bound_violation).
+  ControllerParams P = safe_params();
+  P.sensing_delay = 0.03;
+  struct Layout {
+    Sinusoid ref;
+    std::vector<Obstacle> obs;
+    Pose start;
+    std::uint64_t seed;
+  };
+  auto obstacles = [](const std::vector<std::array<double, 4>>& v) {
+    std::vector<Obstacle> o;
+    for (const auto& a : v) o.push_back(make_obstacle(Vec2(a[0], a[1]), Vec2::Zero(), a[2], a[3]));
+    return o;
+  };
+  const std::vector<Layout> layouts = {
+      {Sinusoid{0.40527691537292126, -8.374780036334695, 0.0448940575895202, 0.0, 0.0},
+       obstacles({{72.45343788298582, -5.535002494255345, 1.0913953730606103, 2.773477741595733},
+                  {10.587758712477708, -3.612501435366733, 1.9122168272719766, 2.1216497008745265},
+                  {46.84684998548017, 5.953031913675595, 1.700129407951247, 2.2234864387886115}}),
+       Pose{-13.618052195848634, -2.052139854589684, 1.4248123782955417}, 848273803965075383ULL},
+      {Sinusoid{0.5687168213875312, -8.2044364075274, 0.0486117465488, 0.0, 0.0},
+       obstacles({{10.00563902480631, -7.77060783791153, 1.7529938522498991, 2.026136764354917},
+                  {89.24784445407637, -6.126955786349313, 1.0571704523638172, 2.48811853118337},
+                  {31.891480329042903, -1.1360549497063446, 1.1893285204319646, 2.868867695737655},
+                  {75.80844052525747, 0.888360631920471, 1.0983904416890444, 2.315787011601581},
+                  {22.47093377083425, -3.4219036784681083, 1.64853925117974, 2.8528735351839063}}),
+       Pose{-13.82215569866009, 6.288189360977465, -0.9310691335530881}, 6000061762365729877ULL}};
+  for (std::size_t i = 0; i < layouts.size(); ++i) {
+    CAPTURE(i);
+    SensorParams sp;
+    sp.delay_steps = 3;
+    sp.seed = layouts[i].seed;
+    LoopStats st;
+    int fails = 0;
+    const SimulationResult r =
+        check_run(P, layouts[i].ref, layouts[i].obs, layouts[i].start, 0.01, 60.0, st, fails, &sp);
+    CHECK(fails == 0);
+    CHECK(r.completed);
+    double min_late = kInf;
+    for (std::size_t k = 0; k < r.rows(); ++k)
+      if (r.t[k] >= 20.0) min_late = std::min(min_late, r.e1[k]);
+    CHECK(min_late > 0.03);  // the true e1 (0.009 m in 00073 without the predictor)
+  }
+  // The predictor is the identity without a declared delay, and for the other methods.
+  ControllerParams Q = safe_params();
+  Controller c(Q);
+  const Sinusoid ref{0.5, 5.0, 0.05, 0.0, 0.0};
+  const Pose p0{-12.0, 3.0, 0.4};
+  c.reset(0.0, p0, ref.sample(0.0));
+  c.step(0.0, p0, ref.sample(0.0), {}, 0.01);
+  c.step(0.01, p0, ref.sample(0.01), {}, 0.01);
+  CHECK(c.diagnostics().tracking_pose.x == p0.x);
+  CHECK(c.diagnostics().tracking_pose.phi == p0.phi);
+  // With one: the measured pose moved on by the last 30 ms of commands (three 10 ms arcs).
+  Q.sensing_delay = 0.03;
+  Controller dct(Q);
+  dct.reset(0.0, p0, ref.sample(0.0));
+  Pose expect = p0;
+  std::vector<Command> cmds;
+  for (int k = 0; k < 5; ++k) cmds.push_back(dct.step(0.01 * k, p0, ref.sample(0.01 * k), {}, 0.01));
+  for (int k = 2; k < 5; ++k) expect = integrate_exact(expect, cmds[k].u, cmds[k].w, 0.01);
+  dct.evaluate(0.05, p0, ref.sample(0.05), {});
+  CHECK(dct.diagnostics().tracking_pose.x == doctest::Approx(expect.x).margin(1e-12));
+  CHECK(dct.diagnostics().tracking_pose.y == doctest::Approx(expect.y).margin(1e-12));
+  CHECK(dct.diagnostics().tracking_pose.phi == doctest::Approx(expect.phi).margin(1e-12));
+  CHECK(dct.diagnostics().pose.x == p0.x);  // the CBF rows keep the measured pose
 }
 
 namespace {

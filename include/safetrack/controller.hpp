@@ -535,10 +535,16 @@ class Controller {
     d.u_star = u.u_star;
     if (P.method == Method::safe && dt_hold_ > 0.0 && ang.cos_e2 > 0.0) {
       // Sampled time (docs/safe_law.md, 3.12): held for dt, the command may not close e1 below
-      // e1_n / 2 within the step, e1 + dt (v_r - u cos e2) >= e1_n / 2 (v_r the reference's
-      // radial speed); the mismatch with A is absorbed like any other (sigma_1).
-      const double cap =
-          std::max(0.0, (v_r + (te.e1 - 0.5 * e1_nominal_) / dt_hold_) / ang.cos_e2);
+      // e1_floor within the step, e1 + dt (v_r - u cos e2) >= e1_floor (v_r the reference's
+      // radial speed); the mismatch with A is absorbed like any other (sigma_1). e1_floor =
+      // max(e1_n / 2, |v_perp| / (kBearingShare w_max)): closer than that the reference's bearing
+      // rate |v_perp| / e1 alone would take more than that share of w_max (3.15).
+      double floor = 0.5 * e1_nominal_;
+      if (std::isfinite(P.w_max) && P.w_max > 0.0) {
+        const double v_perp = ref.velocity.y() * ang.cos_phi_d - ref.velocity.x() * ang.sin_phi_d;
+        floor = std::max(floor, std::abs(v_perp) / (kBearingShare * P.w_max));
+      }
+      const double cap = std::max(0.0, (v_r + (te.e1 - floor) / dt_hold_) / ang.cos_e2);
       d.u_star = std::min(d.u_star, cap);
     }
     d.u = d.u_star;
@@ -606,6 +612,9 @@ class Controller {
   static constexpr double kRefQ[2] = {0.95, 0.8};
   static constexpr double kRho0Floor = 0.1;      //!< m: rho_0 >= rho_inf (1 + m)
   static constexpr double kFollow = 0.5;         //!< gamma: share of the speed the bounds may use
+  //! Share of w_max the reference's bearing rate may take where the surge cap lets e1 close
+  //! (docs/safe_law.md#design-bearing, 3.15).
+  static constexpr double kBearingShare = 0.5;
   //! |lifted e2| beyond which the heading error is taken on its other branch (3.11) [rad]: a
   //! quarter turn of hysteresis past pi, so that a heading near the back cannot switch to and fro.
   static constexpr double kRewind = 1.25 * kPi;

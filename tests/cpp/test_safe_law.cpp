@@ -744,6 +744,26 @@ TEST_CASE("safe law: sampled at 10 ms, a fast catch-up does not run over the ref
   CHECK(min_late > 0.03);  // e1_n / 2 ~ 0.06 m here (0.002 m without the cap)
 }
 
+TEST_CASE("safe law: sampled at 10 ms, a catch-up from the side stops where the reference's bearing rate leaves room (3.15)") {
+  // Campaign layout sampling/10ms/7/00067: at t = 22.6 s the robot caught up at u_max from the
+  // side of the reference; phi_d' = (v_perp + u sin e2) / e1 grew past w_max as e1 closed and e2
+  // left its funnel at t = 22.73 s (e1 = 0.14 m). With the floor |v_perp| / (w_max / 2) the run
+  // completes with every claim asserted at every step.
+  const ControllerParams P = safe_params();
+  const Sinusoid ref{0.5330958806298748, 7.970800032571711, 0.048499913003445916, 0.0, 0.0};
+  const std::vector<Obstacle> obs = {
+      make_obstacle(Vec2(9.631036710797046, 3.582571649462348), Vec2::Zero(), 1.2311475703341082,
+                    2.534350054535751),
+      make_obstacle(Vec2(88.10572090280365, 11.307719598267859), Vec2::Zero(), 1.7900417650823557,
+                    2.6802810171417724)};
+  const Pose start{-9.699749750994494, 13.689037393047906, -0.37669588052272474};
+  LoopStats st;
+  int fails = 0;
+  const SimulationResult r = check_run(P, ref, obs, start, 0.01, 60.0, st, fails);
+  CHECK(fails == 0);
+  CHECK(r.completed);
+}
+
 TEST_CASE("safe law: under a 30 ms measurement delay the tracking errors are predicted over it (3.14)") {
   // Campaign layouts sensing/delay-30ms/11/00073 and 11/00011 (docs/safe_law.md#design-delay):
   // the pose arrives 30 ms old. In 00073 the robot caught up at u_max; the one-step cap of 3.12
@@ -813,9 +833,9 @@ TEST_CASE("safe law: under a 30 ms measurement delay the tracking errors are pre
   for (int k = 0; k < 5; ++k) cmds.push_back(dct.step(0.01 * k, p0, ref.sample(0.01 * k), {}, 0.01));
   for (int k = 2; k < 5; ++k) expect = integrate_exact(expect, cmds[k].u, cmds[k].w, 0.01);
   dct.evaluate(0.05, p0, ref.sample(0.05), {});
-  CHECK(dct.diagnostics().tracking_pose.x == doctest::Approx(expect.x).margin(1e-12));
-  CHECK(dct.diagnostics().tracking_pose.y == doctest::Approx(expect.y).margin(1e-12));
-  CHECK(dct.diagnostics().tracking_pose.phi == doctest::Approx(expect.phi).margin(1e-12));
+  CHECK(dct.diagnostics().tracking_pose.x == doctest::Approx(expect.x).epsilon(1e-12));
+  CHECK(dct.diagnostics().tracking_pose.y == doctest::Approx(expect.y).epsilon(1e-12));
+  CHECK(dct.diagnostics().tracking_pose.phi == doctest::Approx(expect.phi).epsilon(1e-12));
   CHECK(dct.diagnostics().pose.x == p0.x);  // the CBF rows keep the measured pose
 }
 

@@ -194,6 +194,22 @@ TEST_CASE("no allocation: Controller::step with 3 and 100 obstacles allocates no
         news = counter.news();
         deletes = counter.deletes();
       }
+      if (method == Method::safe) {
+        // With a declared delay the safe law's errors are those of the pose predicted over it
+        // (docs/safe_law.md#design-delay), which a pose at the reference does not put at e1 = 0:
+        // the e1_floor branch is run again without the delay.
+        ControllerParams Q = P;
+        Q.sensing_delay = 0.0;
+        Controller c2(Q);
+        c2.reset(0.0, pose, ref.sample(0.0), obs);
+        AllocationCounter counter;
+        for (std::size_t k = 0; k < steps; ++k) {
+          const double t = dt * static_cast<double>(k);
+          seen |= c2.step(t, poses[k], ref.sample(t), obs, dt).status;
+        }
+        news += counter.news();
+        deletes += counter.deletes();
+      }
       INFO("status bits seen: " << status::to_string(seen));
       CHECK(news == 0);
       CHECK(deletes == 0);

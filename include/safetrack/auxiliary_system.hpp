@@ -70,7 +70,7 @@ inline double eta_step_exact(double eta, double c, double kappa, double tau, dou
 }
 
 //! eta_step_exact with one exponential instead of two (the safe law's advance, docs/safe_law.md
-//! 3.15): keep = e^(-x) is taken as 1 - gain, gain = 1 - e^(-x) = -expm1(-x), which is within
+//! 3.17): keep = e^(-x) is taken as 1 - gain, gain = 1 - e^(-x) = -expm1(-x), which is within
 //! 1.2e-16 of it (absolute); the result is still the convex combination of eta and tau / kappa,
 //! so it stays in [min(eta, tau/kappa), max(eta, tau/kappa)] and eta >= 0 is kept.
 inline double eta_step_one_exp(double eta, double c, double kappa, double tau, double dt) {

@@ -33,6 +33,7 @@
 #include "safetrack/status.hpp"
 #include "safetrack/tracking_errors.hpp"
 #include "safetrack/types.hpp"
+#include "safetrack/unicycle.hpp"
 
 namespace safetrack {
 
@@ -73,6 +74,10 @@ struct ErrorSignals {
 struct Diagnostics {
   double t = 0.0;
   Pose pose;             //!< the pose the step was computed from
+  //! The pose the tracking errors (2) were computed from: `pose`, or for the safe law with a
+  //! declared sensing_delay that pose moved on by the commands of the last sensing_delay seconds
+  //! (docs/safe_law.md#design-delay). The CBF rows always use `pose`.
+  Pose tracking_pose;
   ErrorSignals err[2];   //!< [0] distance error e1, [1] heading error e2
   double phi_d = 0.0;    //!< desired heading (held while e1 < e1_min) [rad]
   double phi_d_dot = 0.0;  //!< [rad/s], with the applied u
@@ -251,6 +256,8 @@ class Controller {
     phi_d_last_ = te.phi_d;
     e2_last_ = te.e2;
     rewinds_ = 0;
+    hist_n_ = 0;
+    hist_head_ = 0;
     // Safe law: the heading weights of a start outside a safe set are chosen by the first step
     // (it knows the hold interval the margin needs; docs/safe_law.md#start-outside).
     std::fill(hw_lambda_.begin(), hw_lambda_.end(), 1.0);
@@ -275,7 +282,7 @@ class Controller {
                double dt) noexcept {
     if (!(dt > 0.0) || !std::isfinite(dt)) {
       diag_.t = t;
-      diag_.pose = pose;
+      diag_.pose = diag_.tracking_pose = pose;
       return refuse(status::invalid_input);
     }
     dt_hold_ = dt;
@@ -292,7 +299,7 @@ class Controller {
                    Span<Obstacle> obstacles) noexcept {
     Diagnostics& d = diag_;
     d.t = t;
-    d.pose = pose;
+    d.pose = d.tracking_pose = pose;
     d.status = status::ok;
     if (!reset_) return refuse(status::not_reset);
     if (obstacles.size > params_.max_obstacles) return refuse(status::too_many_obstacles);
@@ -303,10 +310,12 @@ class Controller {
     std::uint32_t st = status::ok;
     d.resize(obstacles.size);  // every per-obstacle element is written below
 
-    const TrackingErrors te = guarded_errors(pose, ref, st);  // (2)
-    // cos, sin of phi_d and e2, once (the safe law: from those of phi, 3.15)
-    const ErrorAngles ang =
-        params_.method == Method::safe ? safe_angles(pose, te, st) : ErrorAngles(te.phi_d, te.e2);
+    d.tracking_pose = tracking_pose(pose);                    // delay predictor (3.15)
+    const TrackingErrors te = guarded_errors(d.tracking_pose, ref, st);  // (2)
+    // cos, sin of phi_d and e2, once (the safe law: from those of phi, 3.17)
+    const ErrorAngles ang = params_.method == Method::safe
+                                ? safe_angles(pose, d.tracking_pose, te, st)
+                                : ErrorAngles(te.phi_d, te.e2);
     obstacle_input(pose, obstacles);                          // tau of (7)
     funnels(te, t - t0_, st);                                 // (3), (4), (6), eta' of (7)
     surge_law(te, ang, ref, st);                              // u* of (8), |u| <= u_max
@@ -343,6 +352,12 @@ class Controller {
     phi_d_last_ = diag_.phi_d;  // held value while e1 < e1_min
     e2_last_ = diag_.err[1].e;  // the lifted e2 of the safe law
     const bool timed = dt > 0.0 && std::isfinite(dt);
+    if (params_.method == Method::safe && timed && params_.sensing_delay > 0.0) {
+      // the command just computed acts over [t, t + dt]: the delay predictor's history (3.15)
+      hist_head_ = (hist_head_ + 1) % kHistory;
+      hist_[hist_head_] = HeldCommand{diag_.u, diag_.w, dt};
+      if (hist_n_ < kHistory) ++hist_n_;
+    }
     if (params_.method == Method::safe && timed) {
       for (std::size_t k = 0; k < diag_.n_obstacles; ++k) {  // lambda' of the last evaluate()
         double& lam = hw_lambda_[k];
@@ -353,7 +368,7 @@ class Controller {
       escape_advance(dt);
     }
     if (params_.method == Method::safe && timed) {
-      advance_eta(dt, eta_step_one_exp);  // one exponential per side (3.15)
+      advance_eta(dt, eta_step_one_exp);  // one exponential per side (3.17)
     } else if (params_.method != Method::inflexible && timed) {
       advance_eta(dt, eta_step_exact);
     }
@@ -401,6 +416,31 @@ class Controller {
     for (const Obstacle& o : obstacles)
       if (!obstacle_valid(o)) return false;
     return true;
+  }
+
+  //! Safe law with a declared sensing_delay t_d (docs/safe_law.md#design-delay): the measured
+  //! pose is t_d old, so move it on by the commands held over the last t_d seconds (the exact
+  //! arcs of eq. 1, oldest first; the oldest one only for the part of its hold inside t_d). With
+  //! fewer than t_d seconds of history (after reset, or more than kHistory commands in t_d) only
+  //! the history there is. The measured pose itself for every other method and t_d = 0.
+  Pose tracking_pose(const Pose& pose) const noexcept {
+    if (params_.method != Method::safe || !(params_.sensing_delay > 0.0) || hist_n_ == 0)
+      return pose;
+    double left = params_.sensing_delay;
+    std::size_t n = 0;  // newest n commands cover t_d (the oldest of them partly)
+    while (n < hist_n_ && left > 1e-12 * params_.sensing_delay) {
+      left -= hist_[(hist_head_ + kHistory - n) % kHistory].dt;
+      ++n;
+    }
+    Pose p = pose;
+    for (std::size_t j = n; j-- > 0;) {
+      const HeldCommand& c = hist_[(hist_head_ + kHistory - j) % kHistory];
+      // the oldest command acted only for the part of its hold within t_d (left <= 0 is the
+      // part of it before t - t_d)
+      const double h = (j + 1 == n && left < 0.0) ? c.dt + left : c.dt;
+      if (h > 0.0) p = integrate_exact(p, c.u, c.w, h);
+    }
+    return p;
   }
 
   //! Eq. (2); while e1 < e1_min, phi_d is held at its last value (status e1_floor).
@@ -514,10 +554,16 @@ class Controller {
     d.u_star = u.u_star;
     if (P.method == Method::safe && dt_hold_ > 0.0 && ang.cos_e2 > 0.0) {
       // Sampled time (docs/safe_law.md, 3.12): held for dt, the command may not close e1 below
-      // e1_n / 2 within the step, e1 + dt (v_r - u cos e2) >= e1_n / 2 (v_r the reference's
-      // radial speed); the mismatch with A is absorbed like any other (sigma_1).
-      const double cap =
-          std::max(0.0, (v_r + (te.e1 - 0.5 * e1_nominal_) / dt_hold_) / ang.cos_e2);
+      // e1_floor within the step, e1 + dt (v_r - u cos e2) >= e1_floor (v_r the reference's
+      // radial speed); the mismatch with A is absorbed like any other (sigma_1). e1_floor =
+      // max(e1_n / 2, |v_perp| / (kBearingShare w_max)): closer than that the reference's bearing
+      // rate |v_perp| / e1 alone would take more than that share of w_max (3.16).
+      double floor = 0.5 * e1_nominal_;
+      if (std::isfinite(P.w_max) && P.w_max > 0.0) {
+        const double v_perp = ref.velocity.y() * ang.cos_phi_d - ref.velocity.x() * ang.sin_phi_d;
+        floor = std::max(floor, std::abs(v_perp) / (kBearingShare * P.w_max));
+      }
+      const double cap = std::max(0.0, (v_r + (te.e1 - floor) / dt_hold_) / ang.cos_e2);
       d.u_star = std::min(d.u_star, cap);
     }
     d.u = d.u_star;
@@ -585,6 +631,9 @@ class Controller {
   static constexpr double kRefQ[2] = {0.95, 0.8};
   static constexpr double kRho0Floor = 0.1;      //!< m: rho_0 >= rho_inf (1 + m)
   static constexpr double kFollow = 0.5;         //!< gamma: share of the speed the bounds may use
+  //! Share of w_max the reference's bearing rate may take where the surge cap lets e1 close
+  //! (docs/safe_law.md#design-bearing, 3.16).
+  static constexpr double kBearingShare = 0.5;
   //! |lifted e2| beyond which the heading error is taken on its other branch (3.11) [rad]: a
   //! quarter turn of hysteresis past pi, so that a heading near the back cannot switch to and fro.
   static constexpr double kRewind = 1.25 * kPi;
@@ -688,16 +737,24 @@ class Controller {
     return {hold, u_lim, kNoiseSigmas * P.heading_noise + hold * w_lim};
   }
 
-  //! Safe law (docs/safe_law.md, 3.15): cos and sin of the heading phi with the step's one sincos
+  //! Safe law (docs/safe_law.md, 3.17): cos and sin of the heading phi with the step's one sincos
   //! (kept in cos_phi_, sin_phi_ for the CBF rows and the escape), and those of phi_d and e2
   //! from them without one, by eq. (2) and the difference formulas (e2 = phi_d - phi mod 2 pi,
   //! on any branch of the lifted e2):
   //!   cos phi_d = x_e / e1,  sin phi_d = y_e / e1,
   //!   cos e2 = cos phi_d cos phi + sin phi_d sin phi,  sin e2 = sin phi_d cos phi - cos phi_d sin phi.
   //! While e1 < e1_min (status e1_floor) phi_d is the held value: its own cos and sin.
-  ErrorAngles safe_angles(const Pose& pose, const TrackingErrors& te, std::uint32_t st) noexcept {
+  //! The errors are those of `tracking` (the delay predictor's pose, 3.15): when its heading is
+  //! not the measured one, a second sincos, of its heading.
+  ErrorAngles safe_angles(const Pose& pose, const Pose& tracking, const TrackingErrors& te,
+                          std::uint32_t st) noexcept {
     cos_phi_ = std::cos(pose.phi);
     sin_phi_ = std::sin(pose.phi);
+    double c = cos_phi_, s = sin_phi_;
+    if (tracking.phi != pose.phi) {
+      c = std::cos(tracking.phi);
+      s = std::sin(tracking.phi);
+    }
     ErrorAngles a;
     if (st & status::e1_floor) {
       a.cos_phi_d = std::cos(te.phi_d);
@@ -706,8 +763,8 @@ class Controller {
       a.cos_phi_d = te.xe / te.e1;
       a.sin_phi_d = te.ye / te.e1;
     }
-    a.cos_e2 = a.cos_phi_d * cos_phi_ + a.sin_phi_d * sin_phi_;
-    a.sin_e2 = a.sin_phi_d * cos_phi_ - a.cos_phi_d * sin_phi_;
+    a.cos_e2 = a.cos_phi_d * c + a.sin_phi_d * s;
+    a.sin_e2 = a.sin_phi_d * c - a.cos_phi_d * s;
     return a;
   }
 
@@ -1227,7 +1284,7 @@ class Controller {
   //! obstacle (-1: none) and direction (+1 counterclockwise about it); the stall timer [s]; from
   //! the last evaluate(): the candidate obstacle and direction and whether the escape may end.
   double target_u_ = 0.0, target_w_ = 0.0;
-  //! Safe law: cos and sin of the heading of this step, from safe_angles() (3.15).
+  //! Safe law: cos and sin of the heading of this step, from safe_angles() (3.17).
   double cos_phi_ = 1.0, sin_phi_ = 0.0;
   int esc_k_ = -1;
   double esc_dir_ = 1.0, esc_dir_next_ = 1.0;
@@ -1249,6 +1306,14 @@ class Controller {
   std::array<double, 4> eta_{0.0, 0.0, 0.0, 0.0};
   double u_prev_ = 0.0;
   double phi_d_last_ = 0.0;
+  //! Safe law with sensing_delay > 0: the last commands and their holds, newest at hist_head_
+  //! (a ring of kHistory; the delay predictor of 3.15 reads the newest that cover t_d).
+  struct HeldCommand {
+    double u = 0.0, w = 0.0, dt = 0.0;
+  };
+  static constexpr std::size_t kHistory = 256;
+  std::array<HeldCommand, kHistory> hist_{};
+  std::size_t hist_head_ = 0, hist_n_ = 0;
 };
 
 }  // namespace safetrack

@@ -29,7 +29,7 @@ inline TrackingErrors tracking_errors(const Pose& pose, const Vec2& p_d) {
 }
 
 //! Eq. (2) with e1 = sqrt(xe^2 + ye^2) in place of hypot (the safe law's step, docs/safe_law.md
-//! 3.15: within an ulp of it, and no overflow for |p_d - p| below 1e154 m).
+//! 3.17: within an ulp of it, and no overflow for |p_d - p| below 1e154 m).
 inline TrackingErrors tracking_errors_sqrt(const Pose& pose, const Vec2& p_d) {
   TrackingErrors e;
   e.xe = p_d.x() - pose.x;

@@ -33,6 +33,7 @@
 #include "safetrack/status.hpp"
 #include "safetrack/tracking_errors.hpp"
 #include "safetrack/types.hpp"
+#include "safetrack/unicycle.hpp"
 
 namespace safetrack {
 
@@ -73,6 +74,10 @@ struct ErrorSignals {
 struct Diagnostics {
   double t = 0.0;
   Pose pose;             //!< the pose the step was computed from
+  //! The pose the tracking errors (2) were computed from: `pose`, or for the safe law with a
+  //! declared sensing_delay that pose moved on by the commands of the last sensing_delay seconds
+  //! (docs/safe_law.md#design-delay). The CBF rows always use `pose`.
+  Pose tracking_pose;
   ErrorSignals err[2];   //!< [0] distance error e1, [1] heading error e2
   double phi_d = 0.0;    //!< desired heading (held while e1 < e1_min) [rad]
   double phi_d_dot = 0.0;  //!< [rad/s], with the applied u
@@ -98,7 +103,11 @@ struct Diagnostics {
   //! Set the number of obstacles of this step; n <= capacity, so this never allocates. No work
   //! when n is the current size (the elements keep their values: the step overwrites them).
   void resize(std::size_t n) noexcept {
-    if (n == n_obstacles && h.size() == n) return;
+    if (n != n_obstacles || h.size() != n) resize_to(n);  // the test inlined, the work not
+  }
+
+ private:
+  void resize_to(std::size_t n) noexcept {
     for (auto* v : {&h, &a, &b, &distance, &tau_o, &violation}) v->resize(n);
     active.resize(n);
     infeasible.resize(n);
@@ -166,7 +175,7 @@ class Controller {
   double escape_direction() const { return esc_dir_; }
   //! Safe law: how many escapes started since reset (3.13).
   std::uint64_t escapes() const { return escapes_; }
-  //! Safe law: the gate g in [0, 1] of the fast return (docs/safe_law.md, 3.15); 0 otherwise.
+  //! Safe law: the gate g in [0, 1] of the fast return (docs/safe_law.md, 3.18); 0 otherwise.
   double return_gate() const { return ret_gate_; }
   //! Safe law: hand-overs of an escape from one disc of a cluster to the next (3.14).
   std::uint64_t escape_handovers() const { return handovers_; }
@@ -249,6 +258,8 @@ class Controller {
     phi_d_last_ = te.phi_d;
     e2_last_ = te.e2;
     rewinds_ = 0;
+    hist_n_ = 0;
+    hist_head_ = 0;
     // Safe law: the heading weights of a start outside a safe set are chosen by the first step
     // (it knows the hold interval the margin needs; docs/safe_law.md#start-outside).
     std::fill(hw_lambda_.begin(), hw_lambda_.end(), 1.0);
@@ -275,7 +286,7 @@ class Controller {
                double dt) noexcept {
     if (!(dt > 0.0) || !std::isfinite(dt)) {
       diag_.t = t;
-      diag_.pose = pose;
+      diag_.pose = diag_.tracking_pose = pose;
       return refuse(status::invalid_input);
     }
     dt_hold_ = dt;
@@ -292,7 +303,7 @@ class Controller {
                    Span<Obstacle> obstacles) noexcept {
     Diagnostics& d = diag_;
     d.t = t;
-    d.pose = pose;
+    d.pose = d.tracking_pose = pose;
     d.status = status::ok;
     if (!reset_) return refuse(status::not_reset);
     if (obstacles.size > params_.max_obstacles) return refuse(status::too_many_obstacles);
@@ -303,8 +314,12 @@ class Controller {
     std::uint32_t st = status::ok;
     d.resize(obstacles.size);  // every per-obstacle element is written below
 
-    const TrackingErrors te = guarded_errors(pose, ref, st);  // (2)
-    const ErrorAngles ang(te.phi_d, te.e2);                   // cos, sin of phi_d and e2, once
+    d.tracking_pose = tracking_pose(pose);                    // delay predictor (3.15)
+    const TrackingErrors te = guarded_errors(d.tracking_pose, ref, st);  // (2)
+    // cos, sin of phi_d and e2, once (the safe law: from those of phi, 3.17)
+    const ErrorAngles ang = params_.method == Method::safe
+                                ? safe_angles(pose, d.tracking_pose, te, st)
+                                : ErrorAngles(te.phi_d, te.e2);
     obstacle_input(pose, obstacles);                          // tau of (7)
     funnels(te, t - t0_, st);                                 // (3), (4), (6), eta' of (7)
     surge_law(te, ang, ref, st);                              // u* of (8), |u| <= u_max
@@ -317,7 +332,7 @@ class Controller {
       joint_filter(obstacles.size, st);                       // (u, w) filtered together
       absorber(te, ang, ref, st);                             // sigma of the auxiliary system
       escape_observe(te, ang, pose, ref, obstacles, st);      // deadlock detection (3.13)
-      return_observe(pose, ref, obstacles, st);               // room for the fast return (3.15)
+      return_observe(pose, ref, obstacles, st);               // room for the fast return (3.18)
     } else {
       cbf_rows(pose, obstacles);                              // (9)-(10)
       if (!std::isfinite(d.w_star) || !std::isfinite(d.u))
@@ -342,6 +357,12 @@ class Controller {
     phi_d_last_ = diag_.phi_d;  // held value while e1 < e1_min
     e2_last_ = diag_.err[1].e;  // the lifted e2 of the safe law
     const bool timed = dt > 0.0 && std::isfinite(dt);
+    if (params_.method == Method::safe && timed && params_.sensing_delay > 0.0) {
+      // the command just computed acts over [t, t + dt]: the delay predictor's history (3.15)
+      hist_head_ = (hist_head_ + 1) % kHistory;
+      hist_[hist_head_] = HeldCommand{diag_.u, diag_.w, dt};
+      if (hist_n_ < kHistory) ++hist_n_;
+    }
     if (params_.method == Method::safe && timed) {
       for (std::size_t k = 0; k < diag_.n_obstacles; ++k) {  // lambda' of the last evaluate()
         double& lam = hw_lambda_[k];
@@ -352,21 +373,29 @@ class Controller {
       escape_advance(dt);
       return_advance(dt);
     }
-    if (params_.method != Method::inflexible && timed) {
-      const double kappa[2] = {params_.kappa_1, params_.kappa_2};
-      for (int i = 0; i < 2; ++i) {
-        const ErrorSignals& s = diag_.err[i];
-        // sigma = 0 except for the safe law (tau + 0.0 == tau: the other methods are unchanged).
-        eta_[2 * i] = eta_step_exact(eta_[2 * i], s.gain_r, kappa[i], s.tau_r + s.sigma_r, dt);
-        eta_[2 * i + 1] =
-            eta_step_exact(eta_[2 * i + 1], s.gain_l, kappa[i], s.tau_l + s.sigma_l, dt);
-      }
+    if (params_.method == Method::safe && timed) {
+      advance_eta(dt, eta_step_one_exp);  // one exponential per side (3.17)
+    } else if (params_.method != Method::inflexible && timed) {
+      advance_eta(dt, eta_step_exact);
     }
     // (also without a time step: e2_last_ above is the lifted value the next evaluate starts from)
     if (params_.method == Method::safe && std::abs(e2_last_) > kRewind) rewind_e2();
   }
 
  private:
+  //! eta over dt [s] by the exact frozen-gain step `update` of eq. (7), with the gains and
+  //! inputs of the last evaluate().
+  template <class Update>
+  void advance_eta(double dt, Update update) noexcept {
+    const double kappa[2] = {params_.kappa_1, params_.kappa_2};
+    for (int i = 0; i < 2; ++i) {
+      const ErrorSignals& s = diag_.err[i];
+      // sigma = 0 except for the safe law (tau + 0.0 == tau: the other methods are unchanged).
+      eta_[2 * i] = update(eta_[2 * i], s.gain_r, kappa[i], s.tau_r + s.sigma_r, dt);
+      eta_[2 * i + 1] = update(eta_[2 * i + 1], s.gain_l, kappa[i], s.tau_l + s.sigma_l, dt);
+    }
+  }
+
   Command fail(std::uint32_t st) noexcept {
     diag_.status = st;
     diag_.u = diag_.w = diag_.u_star = diag_.w_star = diag_.w_opt = 0.0;
@@ -395,10 +424,36 @@ class Controller {
     return true;
   }
 
+  //! Safe law with a declared sensing_delay t_d (docs/safe_law.md#design-delay): the measured
+  //! pose is t_d old, so move it on by the commands held over the last t_d seconds (the exact
+  //! arcs of eq. 1, oldest first; the oldest one only for the part of its hold inside t_d). With
+  //! fewer than t_d seconds of history (after reset, or more than kHistory commands in t_d) only
+  //! the history there is. The measured pose itself for every other method and t_d = 0.
+  Pose tracking_pose(const Pose& pose) const noexcept {
+    if (params_.method != Method::safe || !(params_.sensing_delay > 0.0) || hist_n_ == 0)
+      return pose;
+    double left = params_.sensing_delay;
+    std::size_t n = 0;  // newest n commands cover t_d (the oldest of them partly)
+    while (n < hist_n_ && left > 1e-12 * params_.sensing_delay) {
+      left -= hist_[(hist_head_ + kHistory - n) % kHistory].dt;
+      ++n;
+    }
+    Pose p = pose;
+    for (std::size_t j = n; j-- > 0;) {
+      const HeldCommand& c = hist_[(hist_head_ + kHistory - j) % kHistory];
+      // the oldest command acted only for the part of its hold within t_d (left <= 0 is the
+      // part of it before t - t_d)
+      const double h = (j + 1 == n && left < 0.0) ? c.dt + left : c.dt;
+      if (h > 0.0) p = integrate_exact(p, c.u, c.w, h);
+    }
+    return p;
+  }
+
   //! Eq. (2); while e1 < e1_min, phi_d is held at its last value (status e1_floor).
   TrackingErrors guarded_errors(const Pose& pose, const ReferenceSample& ref,
                                 std::uint32_t& st) noexcept {
-    TrackingErrors te = tracking_errors(pose, ref.position);
+    TrackingErrors te = params_.method == Method::safe ? tracking_errors_sqrt(pose, ref.position)
+                                                       : tracking_errors(pose, ref.position);
     if (te.e1 < params_.e1_min) {
       st |= status::e1_floor;
       te.phi_d = phi_d_last_;
@@ -452,26 +507,6 @@ class Controller {
       s.ebar_l = fb.ebar_l;
       s.transform = transform_error(s.e, s.ebar_r, s.ebar_l, P.q_max);
       if (s.transform.saturated) st |= status::bound_violation;
-      s.zeta_ref = s.zeta_ref_dot = 0.0;
-      if (P.method == Method::safe) {  // zeta of the nominal value, q clipped to +-kRefQ[i]
-        const double S = s.ebar_r + s.ebar_l;
-        const double nominal = i == 0 ? e1_target() : 0.0;
-        const double q = S > 0.0 ? (2.0 * nominal - s.ebar_r + s.ebar_l) / S : 0.0;
-        const bool clipped = !(std::abs(q) < kRefQ[i]);
-        s.zeta_ref = std::tan(0.5 * kPi * std::clamp(q, -kRefQ[i], kRefQ[i]));
-        if (i == 0 && !clipped) {
-          // d zeta(e_n; ebar_r, ebar_l) / dt, the partials of eq. (6) at e = e_n (section 5).
-          const AuxiliaryGains g = auxiliary_gains(s.e, s.ebar_r, s.ebar_l);
-          // eta' without sigma: feeding sigma forward closes a loop (sigma widens the band,
-          // which moves zeta_ref, which raises A and so sigma) that diverges.
-          const double er = eta_rate(g.c_r, kappa[i], s.eta_r, s.tau_r);
-          const double el = eta_rate(g.c_l, kappa[i], s.eta_l, s.tau_l);
-          const double f = (1.0 + s.zeta_ref * s.zeta_ref) * kPi / (S * S);
-          const double zd = -f * (nominal + s.ebar_l) * (s.inflexible.e_r_dot + er) +
-                            f * (s.ebar_r - nominal) * (s.inflexible.e_l_dot + el);
-          s.zeta_ref_dot = std::isfinite(zd) ? zd : 0.0;
-        }
-      }
       if (flexible) {
         const AuxiliaryGains g = auxiliary_gains(s.e, s.ebar_r, s.ebar_l);
         s.gain_r = g.c_r;
@@ -481,6 +516,24 @@ class Controller {
       } else {
         s.gain_r = s.gain_l = 0.0;
         s.eta_r_dot = s.eta_l_dot = 0.0;
+      }
+      s.zeta_ref = s.zeta_ref_dot = 0.0;
+      if (P.method == Method::safe) {  // zeta of the nominal value, q clipped to +-kRefQ[i]
+        const double S = s.ebar_r + s.ebar_l;
+        const double nominal = i == 0 ? e1_target() : 0.0;
+        const double q = S > 0.0 ? (2.0 * nominal - s.ebar_r + s.ebar_l) / S : 0.0;
+        const bool clipped = !(std::abs(q) < kRefQ[i]);
+        s.zeta_ref = std::tan(0.5 * kPi * std::clamp(q, -kRefQ[i], kRefQ[i]));
+        if (i == 0 && !clipped) {
+          // d zeta(e_n; ebar_r, ebar_l) / dt, the partials of eq. (6) at e = e_n (section 5),
+          // with eta' of (7) without sigma (the safe law is flexible: the rates just computed):
+          // feeding sigma forward closes a loop (sigma widens the band, which moves zeta_ref,
+          // which raises A and so sigma) that diverges.
+          const double f = (1.0 + s.zeta_ref * s.zeta_ref) * kPi / (S * S);
+          const double zd = -f * (nominal + s.ebar_l) * (s.inflexible.e_r_dot + s.eta_r_dot) +
+                            f * (s.ebar_r - nominal) * (s.inflexible.e_l_dot + s.eta_l_dot);
+          s.zeta_ref_dot = std::isfinite(zd) ? zd : 0.0;
+        }
       }
     }
   }
@@ -499,7 +552,7 @@ class Controller {
     // recovery form; zeta_ref = 0 for the other methods).
     if (!s1.transform.saturated) {
       d.a_surge -= (P.l_1 * s1.zeta_ref + s1.zeta_ref_dot) / s1.transform.lam;
-      // Safe law, 3.15: the fast return, L_1 -> l_1 + g (L_f - l_1) while nothing needs the room
+      // Safe law, 3.18: the fast return, L_1 -> l_1 + g (L_f - l_1) while nothing needs the room
       // (ret_extra_ = g (L_f - l_1), set by advance(); 0 otherwise and for the other methods).
       if (ret_extra_ > 0.0)
         d.a_surge += ret_extra_ * (s1.transform.zeta - s1.zeta_ref) / s1.transform.lam;
@@ -512,10 +565,16 @@ class Controller {
     d.u_star = u.u_star;
     if (P.method == Method::safe && dt_hold_ > 0.0 && ang.cos_e2 > 0.0) {
       // Sampled time (docs/safe_law.md, 3.12): held for dt, the command may not close e1 below
-      // e1_n / 2 within the step, e1 + dt (v_r - u cos e2) >= e1_n / 2 (v_r the reference's
-      // radial speed); the mismatch with A is absorbed like any other (sigma_1).
-      const double cap =
-          std::max(0.0, (v_r + (te.e1 - 0.5 * e1_nominal_) / dt_hold_) / ang.cos_e2);
+      // e1_floor within the step, e1 + dt (v_r - u cos e2) >= e1_floor (v_r the reference's
+      // radial speed); the mismatch with A is absorbed like any other (sigma_1). e1_floor =
+      // max(e1_n / 2, |v_perp| / (kBearingShare w_max)): closer than that the reference's bearing
+      // rate |v_perp| / e1 alone would take more than that share of w_max (3.16).
+      double floor = 0.5 * e1_nominal_;
+      if (std::isfinite(P.w_max) && P.w_max > 0.0) {
+        const double v_perp = ref.velocity.y() * ang.cos_phi_d - ref.velocity.x() * ang.sin_phi_d;
+        floor = std::max(floor, std::abs(v_perp) / (kBearingShare * P.w_max));
+      }
+      const double cap = std::max(0.0, (v_r + (te.e1 - floor) / dt_hold_) / ang.cos_e2);
       d.u_star = std::min(d.u_star, cap);
     }
     d.u = d.u_star;
@@ -583,6 +642,9 @@ class Controller {
   static constexpr double kRefQ[2] = {0.95, 0.8};
   static constexpr double kRho0Floor = 0.1;      //!< m: rho_0 >= rho_inf (1 + m)
   static constexpr double kFollow = 0.5;         //!< gamma: share of the speed the bounds may use
+  //! Share of w_max the reference's bearing rate may take where the surge cap lets e1 close
+  //! (docs/safe_law.md#design-bearing, 3.16).
+  static constexpr double kBearingShare = 0.5;
   //! |lifted e2| beyond which the heading error is taken on its other branch (3.11) [rad]: a
   //! quarter turn of hysteresis past pi, so that a heading near the back cannot switch to and fro.
   static constexpr double kRewind = 1.25 * kPi;
@@ -651,7 +713,7 @@ class Controller {
                          P.w_max};
     const PerformanceParams* base[2] = {&P.perf_1, &P.perf_2};
     const double rho_inf[2] = {2.0 * e1n, std::max(P.perf_2.rho_inf, w2)};
-    // The stand-off of the fast return (3.15): kReturnStandoff e1_n, raised so that the heading
+    // The stand-off of the fast return (3.18): kReturnStandoff e1_n, raised so that the heading
     // jitter from position noise and the bearing error from the delay at it,
     // (k sigma_p + t_d |p_d'(t0)|) / (e1 - k sigma_p), fit in the room of e2's limit band that
     // heading noise and delay leave, slack = rho_2inf - k sigma_phi - t_d w_max (none: e1_n).
@@ -696,12 +758,43 @@ class Controller {
     return {hold, u_lim, kNoiseSigmas * P.heading_noise + hold * w_lim};
   }
 
+  //! Safe law (docs/safe_law.md, 3.17): cos and sin of the heading phi with the step's one sincos
+  //! (kept in cos_phi_, sin_phi_ for the CBF rows and the escape), and those of phi_d and e2
+  //! from them without one, by eq. (2) and the difference formulas (e2 = phi_d - phi mod 2 pi,
+  //! on any branch of the lifted e2):
+  //!   cos phi_d = x_e / e1,  sin phi_d = y_e / e1,
+  //!   cos e2 = cos phi_d cos phi + sin phi_d sin phi,  sin e2 = sin phi_d cos phi - cos phi_d sin phi.
+  //! While e1 < e1_min (status e1_floor) phi_d is the held value: its own cos and sin.
+  //! The errors are those of `tracking` (the delay predictor's pose, 3.15): when its heading is
+  //! not the measured one, a second sincos, of its heading.
+  ErrorAngles safe_angles(const Pose& pose, const Pose& tracking, const TrackingErrors& te,
+                          std::uint32_t st) noexcept {
+    cos_phi_ = std::cos(pose.phi);
+    sin_phi_ = std::sin(pose.phi);
+    double c = cos_phi_, s = sin_phi_;
+    if (tracking.phi != pose.phi) {
+      c = std::cos(tracking.phi);
+      s = std::sin(tracking.phi);
+    }
+    ErrorAngles a;
+    if (st & status::e1_floor) {
+      a.cos_phi_d = std::cos(te.phi_d);
+      a.sin_phi_d = std::sin(te.phi_d);
+    } else {  // e1 >= e1_min > 0
+      a.cos_phi_d = te.xe / te.e1;
+      a.sin_phi_d = te.ye / te.e1;
+    }
+    a.cos_e2 = a.cos_phi_d * c + a.sin_phi_d * s;
+    a.sin_e2 = a.sin_phi_d * c - a.cos_phi_d * s;
+    return a;
+  }
+
   //! Safe law: the asymmetric CBF row of every obstacle with the measurement-robust margin
   //! (docs/safe_law.md#robust-cbf), in (u, w); d.h is the robust h~.
   void joint_rows(const Pose& pose, Span<Obstacle> obstacles) noexcept {
     Diagnostics& d = diag_;
     const ControllerParams& P = params_;
-    const double cphi = std::cos(pose.phi), sphi = std::sin(pose.phi);
+    const double cphi = cos_phi_, sphi = sin_phi_;  // of pose.phi, from safe_angles()
     const MarginInputs mi = margin_inputs();
     const double hold = mi.hold, u_lim = mi.u_lim, eps_phi = mi.eps_phi;
     for (std::size_t k = 0; k < obstacles.size; ++k) {
@@ -819,12 +912,13 @@ class Controller {
     f.modified = res.modified;
     f.violated = res.violated;
     f.max_violation = res.max_violation;
+    const double u = d.u, w = d.w;  // (held in registers: the stores below may alias d.u)
     for (std::size_t k = 0; k < n; ++k) {
       // (a_u u + a_w w - b)_+ at the applied (u, w): from the solve, unless it was solved again.
-      if (reordered) d.violation[k] = std::max(0.0, ju_[k] * d.u + jw_[k] * d.w - jb_[k]);
+      if (reordered) d.violation[k] = std::max(0.0, ju_[k] * u + jw_[k] * w - jb_[k]);
       d.infeasible[k] = jstate_[k] == JointRowState::dropped;
       d.active[k] = jstate_[k] == JointRowState::active;
-      d.b[k] = jb_[k] - ju_[k] * d.u;
+      d.b[k] = jb_[k] - ju_[k] * u;
     }
   }
 
@@ -946,6 +1040,17 @@ class Controller {
     f.blocked = segment_distance(pose.x, pose.y, ref.position.x(), ref.position.y(), ox, oy) < f.r;
     return f;
   }
+  //! escape_frame(k).d (into d) and escape_frame(k).blocked without the two angles (the
+  //! deadlock candidates' test, 3.13).
+  bool blocks_path(std::size_t k, const Pose& pose, const ReferenceSample& ref,
+                   Span<Obstacle> obstacles, double& d) const noexcept {
+    const Obstacle& o = obstacles[k];
+    const double ox = o.position.x(), oy = o.position.y();
+    const double dx = pose.x - ox, dy = pose.y - oy;
+    d = std::sqrt(dx * dx + dy * dy);
+    return segment_distance(pose.x, pose.y, ref.position.x(), ref.position.y(), ox, oy) <
+           robust_memo_[k].value.r;
+  }
 
   //! Safe law: the filter's target, (u*, w*), or while escaping a deadlock (3.13) the nominal
   //! that circulates along the safe circle of the blocking obstacle towards the reference.
@@ -1016,8 +1121,8 @@ class Controller {
     const double u = (std::isfinite(along) ? along : 0.0) * std::max(0.0, std::cos(err)) *
                      (esc_reverse_ ? -1.0 : 1.0);
     // Feed-forward: the rate of the robot's angle about the obstacle at u.
-    const double rvx = u * std::cos(pose.phi) - o.velocity.x();
-    const double rvy = u * std::sin(pose.phi) - o.velocity.y();
+    const double rvx = u * cos_phi_ - o.velocity.x();
+    const double rvy = u * sin_phi_ - o.velocity.y();
     const double psi_dot = (f.dx * rvy - f.dy * rvx) / (f.d * f.d);
     const double w = psi_dot + P.l_2 * err;
     if (std::isfinite(u) && std::isfinite(w)) {
@@ -1078,8 +1183,8 @@ class Controller {
       // The escape itself blocked (another disc in the way): its speed round p_o in its
       // direction below kStallShare of the speed asked for.
       const Obstacle& o = obstacles[k];
-      const double rvx = d.u * std::cos(pose.phi) - o.velocity.x();
-      const double rvy = d.u * std::sin(pose.phi) - o.velocity.y();
+      const double rvx = d.u * cos_phi_ - o.velocity.x();
+      const double rvy = d.u * sin_phi_ - o.velocity.y();
       const double moved = esc_dir_next_ * (f.dx * rvy - f.dy * rvx) / f.d;
       // (the speed asked for along the circle, also while the nominal turns in place first)
       esc_blocked_ = esc_along_ > stall_speed(ref) && moved < kStallShare * esc_along_;
@@ -1095,10 +1200,11 @@ class Controller {
     double best = kInf;
     for (std::size_t k = 0; k < obstacles.size; ++k) {
       if (jstate_[k] != JointRowState::active || !(d.h[k] < best)) continue;
-      const EscapeFrame f = escape_frame(k, pose, ref, obstacles);
-      if (!(f.d > 0.0)) continue;
+      double dist = 0.0;
+      const bool blocked = blocks_path(k, pose, ref, obstacles, dist);
+      if (!(dist > 0.0)) continue;
       // blocked by the disc, or by a joined neighbour or the bridge to it (3.14)
-      if (!f.blocked && !cluster_blocked(k, pose, ref, obstacles)) continue;
+      if (!blocked && !cluster_blocked(k, pose, ref, obstacles)) continue;
       best = d.h[k];
       cand = static_cast<int>(k);
     }
@@ -1106,8 +1212,8 @@ class Controller {
     const std::size_t k = static_cast<std::size_t>(cand);
     const EscapeFrame f = escape_frame(k, pose, ref, obstacles);
     const Obstacle& o = obstacles[k];
-    const double rvx = d.u * std::cos(pose.phi) - o.velocity.x();
-    const double rvy = d.u * std::sin(pose.phi) - o.velocity.y();
+    const double rvx = d.u * cos_phi_ - o.velocity.x();
+    const double rvy = d.u * sin_phi_ - o.velocity.y();
     const double v_t = (f.dx * rvy - f.dy * rvx) / f.d;  // counterclockwise speed round p_o
     const double gap = wrap_angle(f.psi_d - f.psi_r);
     const bool tie = !(std::abs(gap) < kPi - kEscapeTie);
@@ -1117,27 +1223,27 @@ class Controller {
     if (!tie) {
       esc_candidate_dir_ = gap >= 0.0 ? 1.0 : -1.0;
     } else {  // near the antipode: the way the robot heads (counterclockwise: +1)
-      const double cross = f.dx * std::sin(pose.phi) - f.dy * std::cos(pose.phi);
+      const double cross = f.dx * sin_phi_ - f.dy * cos_phi_;
       esc_candidate_dir_ = cross >= 0.0 ? 1.0 : -1.0;
     }
   }
 
-  //! The fast return (3.15): its gate needs the way to the reference clear of each disc
+  //! The fast return (3.18): its gate needs the way to the reference clear of each disc
   //! enlarged by kReturnClear r~, e2 within kReturnQ2 of the middle of its band, and the gate
   //! rises from 0 to 1 within 1 / L_f; L_f (t_d + dt) <= kReturnPhase (the sensing's lag).
   static constexpr double kReturnClear = 0.25;
   static constexpr double kReturnQ2 = 0.5;
   static constexpr double kReturnPhase = 0.2;
-  //! While the gate is up, e1's target is lowered to kReturnStandoff e1_n (3.15).
+  //! While the gate is up, e1's target is lowered to kReturnStandoff e1_n (3.18).
   static constexpr double kReturnStandoff = 0.5;
-  //! e1's target (3.15): e1_n, lowered as the fast return's gate g rises,
+  //! e1's target (3.18): e1_n, lowered as the fast return's gate g rises,
   //! max(e1_low, e1_n (1 - g (1 - kReturnStandoff))), e1_low the fast return's stand-off.
   double e1_target() const noexcept {
     if (!(ret_gate_ > 0.0)) return e1_nominal_;
     return std::max(e1_low_, e1_nominal_ * (1.0 - ret_gate_ * (1.0 - kReturnStandoff)));
   }
 
-  //! Safe law, evaluate(): whether nothing needs the room this step (3.15): the filter left the
+  //! Safe law, evaluate(): whether nothing needs the room this step (3.18): the filter left the
   //! target unchanged and was feasible, no escape runs or is pending, neither error is
   //! saturated, |q_2| <= kReturnQ2, and the segment to the reference misses every robust disc
   //! enlarged by kReturnClear r~ (so does the reference itself).
@@ -1162,7 +1268,7 @@ class Controller {
     ret_clear_ = true;
   }
 
-  //! Safe law, advance(): the gate g of the fast return (3.15) rises at L_f while the last
+  //! Safe law, advance(): the gate g of the fast return (3.18) rises at L_f while the last
   //! evaluate() found the room clear and drops to 0 otherwise; ret_extra_ = g (L_f - l_1).
   double return_gain(double dt) const noexcept {
     const ControllerParams& P = params_;
@@ -1245,7 +1351,7 @@ class Controller {
   std::vector<RobustMemo> robust_memo_;  //!< per obstacle slot (safe law)
   PerformanceParams perf_[2];  //!< the performance functions in use (see performance())
   double e1_nominal_ = 0.0;    //!< safe law: e1_n [m]
-  double e1_low_ = 0.0;        //!< safe law: the fast return's stand-off (3.15) [m]
+  double e1_low_ = 0.0;        //!< safe law: the fast return's stand-off (3.18) [m]
   double e2_last_ = 0.0;       //!< safe law: lifted e2 of the last step [rad]
   std::uint64_t rewinds_ = 0;  //!< safe law: branch switches of e2 since reset (3.11)
   double dt_hold_ = 0.0;       //!< the hold interval of the current step (0 for evaluate alone)
@@ -1257,6 +1363,8 @@ class Controller {
   //! obstacle (-1: none) and direction (+1 counterclockwise about it); the stall timer [s]; from
   //! the last evaluate(): the candidate obstacle and direction and whether the escape may end.
   double target_u_ = 0.0, target_w_ = 0.0;
+  //! Safe law: cos and sin of the heading of this step, from safe_angles() (3.17).
+  double cos_phi_ = 1.0, sin_phi_ = 0.0;
   int esc_k_ = -1;
   double esc_dir_ = 1.0, esc_dir_next_ = 1.0;
   double esc_stall_ = 0.0;
@@ -1269,7 +1377,7 @@ class Controller {
   bool esc_cluster_ = false;  //!< the path blocked by the escape disc's cluster (3.14)
   int esc_next_k_ = -1;       //!< hand-over to this obstacle (3.14), or esc_k_
   std::uint64_t escapes_ = 0;
-  //! Safe law, the fast return (3.15): the gate g in [0, 1], g (L_f - l_1) [1/s] (used by the
+  //! Safe law, the fast return (3.18): the gate g in [0, 1], g (L_f - l_1) [1/s] (used by the
   //! surge law), and whether the last evaluate() found nothing that needs the room.
   double ret_gate_ = 0.0, ret_extra_ = 0.0;
   bool ret_clear_ = false;
@@ -1281,6 +1389,14 @@ class Controller {
   std::array<double, 4> eta_{0.0, 0.0, 0.0, 0.0};
   double u_prev_ = 0.0;
   double phi_d_last_ = 0.0;
+  //! Safe law with sensing_delay > 0: the last commands and their holds, newest at hist_head_
+  //! (a ring of kHistory; the delay predictor of 3.15 reads the newest that cover t_d).
+  struct HeldCommand {
+    double u = 0.0, w = 0.0, dt = 0.0;
+  };
+  static constexpr std::size_t kHistory = 256;
+  std::array<HeldCommand, kHistory> hist_{};
+  std::size_t hist_head_ = 0, hist_n_ = 0;
 };
 
 }  // namespace safetrack

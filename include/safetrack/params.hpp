@@ -120,7 +120,7 @@ struct Field {
     "safe law: L_1 of the surge law while nothing needs the room (filter inactive, the way to "  \
     "the reference clear of every safe disc, e2 in the middle of its band), capped by the "      \
     "sensing, 0.2 / (sensing_delay + dt); a value <= l_1 (default 0) keeps l_1 always "                     \
-    "(docs/safe_law.md, 3.15)")
+    "(docs/safe_law.md, 3.18)")
 // clang-format on
 
 //! Controller parameters: a plain struct generated from SAFETRACK_CONTROLLER_PARAMS (see the

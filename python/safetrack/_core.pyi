@@ -580,7 +580,7 @@ class ControllerParams:
     @property
     def return_rate(self) -> float:
         """
-        safe law: L_1 of the surge law while nothing needs the room (filter inactive, the way to the reference clear of every safe disc, e2 in the middle of its band), capped by the sensing, 0.2 / (sensing_delay + dt); a value <= l_1 (default 0) keeps l_1 always (docs/safe_law.md, 3.15) [1/s]; in [0, inf)
+        safe law: L_1 of the surge law while nothing needs the room (filter inactive, the way to the reference clear of every safe disc, e2 in the middle of its band), capped by the sensing, 0.2 / (sensing_delay + dt); a value <= l_1 (default 0) keeps l_1 always (docs/safe_law.md, 3.18) [1/s]; in [0, inf)
         """
     @return_rate.setter
     def return_rate(self, value: typing.SupportsFloat | typing.SupportsIndex) -> None: ...

@@ -299,6 +299,49 @@ TEST_CASE("auxiliary system: eta_step_exact's shortcuts give the general formula
   CHECK(fails == 0);
 }
 
+TEST_CASE("auxiliary system: eta_step_one_exp stays within 1e-15 of eta_step_exact and in its range") {
+  // The safe law's advance (docs/safe_law.md 3.17) takes keep = 1 - gain: the same convex
+  // combination of eta and tau / kappa as eta_step_exact up to rounding, never negative, never NaN.
+  auto g = st_test::rng(107);
+  const std::size_t n = st_test::scaled(1, 100000);
+  int fails = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double c = st_test::coin(g, 0.05) ? kInf : std::exp(uniform(g, std::log(1e-3), std::log(1e3)));
+    const double kappa = uniform(g, 0.1, 5.0);
+    const double tau = st_test::coin(g, 0.3) ? 0.0 : uniform(g, 0.0, 10.0);
+    const double eta = st_test::coin(g, 0.3) ? 0.0 : std::exp(uniform(g, std::log(1e-300), std::log(10.0)));
+    const double dt = st_test::coin(g, 0.05) ? 0.0 : std::exp(uniform(g, std::log(1e-6), std::log(10.0)));
+    const double a = eta_step_one_exp(eta, c, kappa, tau, dt), b = eta_step_exact(eta, c, kappa, tau, dt);
+    const double target = tau / kappa;
+    const double scale = std::max(eta, target);
+    ST_LOOP_CHECK(fails, std::isfinite(a) && a >= 0.0, "eta " << eta << " tau " << tau << ": " << a);
+    ST_LOOP_CHECK(fails, std::abs(a - b) <= 1e-15 * scale,
+                  "eta " << eta << " c " << c << " tau " << tau << " dt " << dt << ": " << a << " vs " << b);
+    ST_LOOP_CHECK(fails, a >= std::min(eta, target) * (1 - 1e-15) && a <= scale * (1 + 1e-15), "range " << a);
+  }
+  CHECK(fails == 0);
+  CHECK(eta_step_one_exp(2.0, 1.0, 0.5, 1.0, 0.0) == 2.0);
+  CHECK(eta_step_one_exp(2.0, kInf, 0.5, 1.0, 1e-3) == 2.0);
+  CHECK(eta_step_one_exp(0.0, 1.0, 0.5, 0.0, 1e-3) == 0.0);
+  CHECK(eta_step_one_exp(7.0, 1.0, 0.5, 0.0, 1e9) == 0.0);
+  CHECK(eta_step_one_exp(1.0, std::nan(""), 0.5, 1.0, 1e-3) == 2.0);  // NaN gain: the equilibrium
+}
+
+TEST_CASE("tracking errors: the sqrt form is within an ulp or two of hypot's") {
+  auto g = st_test::rng(108);
+  const std::size_t n = st_test::scaled(1, 100000);
+  int fails = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double span = std::exp(uniform(g, std::log(1e-9), std::log(1e6)));
+    const Pose pose{uniform(g, -span, span), uniform(g, -span, span), uniform(g, -10.0, 10.0)};
+    const Vec2 pd(uniform(g, -span, span), uniform(g, -span, span));
+    const TrackingErrors a = tracking_errors_sqrt(pose, pd), b = tracking_errors(pose, pd);
+    ST_LOOP_CHECK(fails, std::abs(a.e1 - b.e1) <= 4e-16 * b.e1, "e1 " << a.e1 << " vs " << b.e1);
+    ST_LOOP_CHECK(fails, a.xe == b.xe && a.ye == b.ye && a.phi_d == b.phi_d && a.e2 == b.e2, "angles differ");
+  }
+  CHECK(fails == 0);
+}
+
 TEST_CASE("auxiliary system: eta_step_exact equals the analytic solution and small-step RK4") {
   auto g = st_test::rng(105);
   const std::size_t n = st_test::scaled(10, 1000);

@@ -1256,14 +1256,23 @@ class Controller {
     if ((st & busy) != 0 || esc_k_ >= 0 || esc_candidate_ >= 0 || esc_stall_ > 0.0) return;
     const Diagnostics& d = diag_;
     if (!(std::abs(d.err[1].transform.q) <= kReturnQ2)) return;
-    const double lf = return_gain(dt_hold_);
+    const double inv_lf = 1.0 / return_gain(dt_hold_);
+    // The segment from the robot to the reference is the same for every disc: its direction and
+    // 1 / |v|^2 once, and squared distances against squared radii (no sqrt per disc unless it
+    // moves; this loop runs over every obstacle at every free step).
+    const double vx = ref.position.x() - pose.x, vy = ref.position.y() - pose.y;
+    const double vv = vx * vx + vy * vy;
+    const double inv_vv = vv > 0.0 ? 1.0 / vv : 0.0;
     for (std::size_t k = 0; k < obstacles.size; ++k) {
       const Obstacle& o = obstacles[k];
       // A moving disc also by what it covers within the return's time constant 1 / L_f.
-      const double r = robust_memo_[k].value.r * (1.0 + kReturnClear) + o.velocity.norm() / lf;
-      if (!(segment_distance(pose.x, pose.y, ref.position.x(), ref.position.y(),
-                             o.position.x(), o.position.y()) >= r))
-        return;
+      double r = robust_memo_[k].value.r * (1.0 + kReturnClear);
+      const double v2 = o.velocity.squaredNorm();
+      if (v2 > 0.0) r += std::sqrt(v2) * inv_lf;
+      const double wx = o.position.x() - pose.x, wy = o.position.y() - pose.y;
+      const double t = std::clamp((wx * vx + wy * vy) * inv_vv, 0.0, 1.0);
+      const double ex = wx - t * vx, ey = wy - t * vy;
+      if (!(ex * ex + ey * ey >= r * r)) return;  // (NaN: not clear)
     }
     ret_clear_ = true;
   }

@@ -113,11 +113,13 @@ def _cfg(files: list[str], out: Path, **kw: object) -> CampaignConfig:
 
 def test_shipped_families_load_and_sample_valid_layouts() -> None:
     names = list_families()
-    for want in ("static", "moving", "shapes", "starts", "sampling", "sensing", "experiment"):
+    for want in ("static", "moving", "shapes", "starts", "sampling", "sensing", "experiment",
+                 "latency"):
         assert want in names
     labels = [f.label for n in names for f in load_families(n)]
     for want in ("shapes/line", "shapes/circle", "shapes/lemniscate", "sampling/20ms",
-                 "sensing/noise-10mm", "sensing/delay-30ms"):
+                 "sensing/noise-10mm", "sensing/delay-30ms", "latency/20ms-delay-30ms",
+                 "latency/moving-delay-30ms"):
         assert want in labels
     for name in names:
         for fam in load_families(name):
@@ -129,6 +131,9 @@ def test_shipped_families_load_and_sample_valid_layouts() -> None:
     assert noisy.sensing["heading_std"] == pytest.approx(math.radians(1.0))
     delayed = sample_run(load_families("sensing")[3], 1, 0)
     assert delayed.sensing["delay_steps"] == 3 and delayed.dt == 0.01
+    # latency: 30 ms at dt 20 ms rounds to 2 steps (40 ms)
+    slow = sample_run(load_families("latency")[0], 1, 0)
+    assert slow.sensing["delay_steps"] == 2 and slow.dt == 0.02
     # variants of one file share the layout
     a, b = (sample_run(f, 1, 4) for f in load_families("sampling")[:2])
     assert [o.position for o in a.obstacles] == [o.position for o in b.obstacles]

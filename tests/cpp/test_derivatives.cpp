@@ -272,6 +272,19 @@ TEST_CASE("cbf: h' equals the central difference of h along the motion; the prin
   CHECK(printed_wrong == eligible);
 }
 
+namespace {
+//! A random step of eq. (7) over the whole range (eta, c, kappa, tau, dt): an infinite gain and
+//! dt = 0 with 5 % each, tau = 0 and eta = 0 with the given probabilities, eta down to 1e-300.
+std::array<double, 5> draw_eta_step(std::mt19937_64& g, double p_tau0, double p_eta0) {
+  const double c = st_test::coin(g, 0.05) ? kInf : std::exp(uniform(g, std::log(1e-3), std::log(1e3)));
+  const double kappa = uniform(g, 0.1, 5.0);
+  const double tau = st_test::coin(g, p_tau0) ? 0.0 : uniform(g, 0.0, 10.0);
+  const double eta = st_test::coin(g, p_eta0) ? 0.0 : std::exp(uniform(g, std::log(1e-300), std::log(10.0)));
+  const double dt = st_test::coin(g, 0.05) ? 0.0 : std::exp(uniform(g, std::log(1e-6), std::log(10.0)));
+  return {eta, c, kappa, tau, dt};
+}
+}  // namespace
+
 TEST_CASE("auxiliary system: eta_step_exact's shortcuts give the general formula's bits") {
   // The general formula, exp and expm1 always evaluated (what eta_step_exact did before its
   // shortcuts for tau = 0 and for eta = tau = 0): every result must be the same double.
@@ -287,11 +300,7 @@ TEST_CASE("auxiliary system: eta_step_exact's shortcuts give the general formula
   const std::size_t n = st_test::scaled(1, 100000);
   int fails = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    const double c = st_test::coin(g, 0.05) ? kInf : std::exp(uniform(g, std::log(1e-3), std::log(1e3)));
-    const double kappa = uniform(g, 0.1, 5.0);
-    const double tau = st_test::coin(g, 0.5) ? 0.0 : uniform(g, 0.0, 10.0);
-    const double eta = st_test::coin(g, 0.4) ? 0.0 : std::exp(uniform(g, std::log(1e-300), std::log(10.0)));
-    const double dt = st_test::coin(g, 0.05) ? 0.0 : std::exp(uniform(g, std::log(1e-6), std::log(10.0)));
+    const auto [eta, c, kappa, tau, dt] = draw_eta_step(g, 0.5, 0.4);
     const double a = eta_step_exact(eta, c, kappa, tau, dt), b = general(eta, c, kappa, tau, dt);
     ST_LOOP_CHECK(fails, std::memcmp(&a, &b, sizeof a) == 0,
                   "eta " << eta << " c " << c << " tau " << tau << " dt " << dt << ": " << a << " vs " << b);
@@ -306,11 +315,7 @@ TEST_CASE("auxiliary system: eta_step_one_exp stays within 1e-15 of eta_step_exa
   const std::size_t n = st_test::scaled(1, 100000);
   int fails = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    const double c = st_test::coin(g, 0.05) ? kInf : std::exp(uniform(g, std::log(1e-3), std::log(1e3)));
-    const double kappa = uniform(g, 0.1, 5.0);
-    const double tau = st_test::coin(g, 0.3) ? 0.0 : uniform(g, 0.0, 10.0);
-    const double eta = st_test::coin(g, 0.3) ? 0.0 : std::exp(uniform(g, std::log(1e-300), std::log(10.0)));
-    const double dt = st_test::coin(g, 0.05) ? 0.0 : std::exp(uniform(g, std::log(1e-6), std::log(10.0)));
+    const auto [eta, c, kappa, tau, dt] = draw_eta_step(g, 0.3, 0.3);
     const double a = eta_step_one_exp(eta, c, kappa, tau, dt), b = eta_step_exact(eta, c, kappa, tau, dt);
     const double target = tau / kappa;
     const double scale = std::max(eta, target);

@@ -881,6 +881,15 @@ EscapeTrace trace_escape(const ControllerParams& P, const Trajectory& ref, const
   return tr;
 }
 
+//! A campaign run's layout, replayed in closed loop at dt 1 ms (the escape tests below).
+struct CampaignLayout {
+  std::string name;
+  Sinusoid ref;
+  std::vector<Obstacle> obs;
+  Pose start;
+  double t_final;
+};
+
 }  // namespace
 
 TEST_CASE("safe law: a robot parked on a safe circle escapes along it and tracks again (3.13)") {
@@ -889,14 +898,7 @@ TEST_CASE("safe law: a robot parked on a safe circle escapes along it and tracks
   // towards phi_d forbidden by the filter and u* ~ 0, while e1 grew (static/3/00029: 64 m at the
   // end; moving/7/00022: 95 m). Every claim is asserted at every step by check_run.
   const ControllerParams P = safe_params();
-  struct Layout {
-    std::string name;
-    Sinusoid ref;
-    std::vector<Obstacle> obs;
-    Pose start;
-    double t_final;
-  };
-  const std::vector<Layout> layouts = {
+  const std::vector<CampaignLayout> layouts = {
       {"static/3/00029",
        Sinusoid{0.4358268275326632, -9.80133411856739, 0.06592956361614905, 0.0, 0.0},
        {make_obstacle(Vec2(41.27046084893421, 5.205710206873265), Vec2::Zero(), 1.0793511741567783,
@@ -925,7 +927,7 @@ TEST_CASE("safe law: a robot parked on a safe circle escapes along it and tracks
        Pose{12.802757212380412, -6.323762912368026, 1.9912036296793407},
        293.09101864521506},
   };
-  for (const Layout& L : layouts) {
+  for (const CampaignLayout& L : layouts) {
     CAPTURE(L.name);
     LoopStats st;
     int fails = 0;
@@ -950,14 +952,7 @@ TEST_CASE("safe law: a robot wedged between two joined safe discs escapes round 
   // disc ran into the other, backed out and ended blocked (sampling/1ms/7/00019: final e1 37 m;
   // static/7/00011: 67 m, the run 3.13 left open). Every claim is asserted at every step.
   const ControllerParams P = safe_params();
-  struct Layout {
-    std::string name;
-    Sinusoid ref;
-    std::vector<Obstacle> obs;
-    Pose start;
-    double t_final;
-  };
-  const std::vector<Layout> layouts = {
+  const std::vector<CampaignLayout> layouts = {
       {"sampling/1ms/7/00019",
        Sinusoid{0.5446553784711902, -7.799628579462734, 0.05057169350061609, 0.0, 0.0},
        {make_obstacle(Vec2(53.70100453398025, 8.79618872830884), Vec2::Zero(), 1.0522315729907574,
@@ -979,7 +974,7 @@ TEST_CASE("safe law: a robot wedged between two joined safe discs escapes round 
                       1.8099372662453574, 2.7086203466491354)},
        Pose{6.402196644457361, -10.300841576237426, 1.3378463362863782}, 201.5488371252688},
   };
-  for (const Layout& L : layouts) {
+  for (const CampaignLayout& L : layouts) {
     CAPTURE(L.name);
     LoopStats st;
     int fails = 0;

@@ -300,7 +300,9 @@ TEST_CASE("auxiliary system: eta_step_exact's shortcuts give the general formula
   const std::size_t n = st_test::scaled(1, 100000);
   int fails = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    const auto [eta, c, kappa, tau, dt] = draw_eta_step(g, 0.5, 0.4);
+    // (plain variables, not a structured binding: C++17 lets no lambda capture one)
+    const std::array<double, 5> x = draw_eta_step(g, 0.5, 0.4);
+    const double eta = x[0], c = x[1], kappa = x[2], tau = x[3], dt = x[4];
     const double a = eta_step_exact(eta, c, kappa, tau, dt), b = general(eta, c, kappa, tau, dt);
     ST_LOOP_CHECK(fails, std::memcmp(&a, &b, sizeof a) == 0,
                   "eta " << eta << " c " << c << " tau " << tau << " dt " << dt << ": " << a << " vs " << b);
@@ -315,7 +317,9 @@ TEST_CASE("auxiliary system: eta_step_one_exp stays within 1e-15 of eta_step_exa
   const std::size_t n = st_test::scaled(1, 100000);
   int fails = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    const auto [eta, c, kappa, tau, dt] = draw_eta_step(g, 0.3, 0.3);
+    // (plain variables, not a structured binding: C++17 lets no lambda capture one)
+    const std::array<double, 5> x = draw_eta_step(g, 0.3, 0.3);
+    const double eta = x[0], c = x[1], kappa = x[2], tau = x[3], dt = x[4];
     const double a = eta_step_one_exp(eta, c, kappa, tau, dt), b = eta_step_exact(eta, c, kappa, tau, dt);
     const double target = tau / kappa;
     const double scale = std::max(eta, target);

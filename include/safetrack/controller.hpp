@@ -1244,15 +1244,17 @@ class Controller {
   }
 
   //! Safe law, evaluate(): whether nothing needs the room this step (3.18): the filter left the
-  //! target unchanged and was feasible, no escape runs or is pending, neither error is
-  //! saturated, |q_2| <= kReturnQ2, and the segment to the reference misses every robust disc
+  //! target unchanged and was feasible, no escape runs or is pending, neither error nor
+  //! command is saturated (a saturated command is not tracking: a higher gain there only turns
+  //! u into bang-bang), |q_2| <= kReturnQ2, and the segment to the reference misses every robust disc
   //! enlarged by kReturnClear r~ (so does the reference itself).
   void return_observe(const Pose& pose, const ReferenceSample& ref, Span<Obstacle> obstacles,
                       std::uint32_t st) noexcept {
     ret_clear_ = false;
     if (!(params_.return_rate > params_.l_1)) return;
-    constexpr std::uint32_t busy =
-        status::filter_active | status::filter_infeasible | status::bound_violation;
+    constexpr std::uint32_t busy = status::filter_active | status::filter_infeasible |
+                                   status::bound_violation | status::u_saturated |
+                                   status::w_saturated;
     if ((st & busy) != 0 || esc_k_ >= 0 || esc_candidate_ >= 0 || esc_stall_ > 0.0) return;
     const Diagnostics& d = diag_;
     if (!(std::abs(d.err[1].transform.q) <= kReturnQ2)) return;

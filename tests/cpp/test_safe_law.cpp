@@ -1063,8 +1063,9 @@ TEST_CASE("safe law: the fast return (3.18): claims hold, zeta_1' at the raised 
     const Controller before = c;
     const Command cmd = c.step(t, pose, ref.sample(t), obs, dt);
     const Diagnostics& d = c.diagnostics();
-    if (cmd.status & status::filter_active)
-      ST_LOOP_CHECK(fails, c.return_gate() == 0.0, "gate up after the filter acted, t=" << t);
+    if (cmd.status & (status::filter_active | status::u_saturated | status::w_saturated))
+      ST_LOOP_CHECK(fails, c.return_gate() == 0.0,
+                    "gate up after the filter acted or a command saturated, t=" << t);
     ST_LOOP_CHECK(fails, c.return_gate() >= 0.0 && c.return_gate() <= 1.0, "gate outside [0, 1]");
     g_max = std::max(g_max, g);
     if (g > 0.0 && !(cmd.status & (status::bound_violation | status::e1_floor | status::filter_active))) {
@@ -1109,4 +1110,36 @@ TEST_CASE("safe law: the fast return (3.18): claims hold, zeta_1' at the raised 
   bad.return_rate = -1.0;
   CHECK_THROWS_WITH_AS(Controller{bad}, "return_rate = -1 is out of range; allowed: [0, inf)",
                        std::invalid_argument);
+}
+
+TEST_CASE("safe law: the fast return (3.18) never turns a saturated surge into bang-bang") {
+  // The LCM bridge tests' situation: the experiment's start (0, -0.5) facing +y, the reference
+  // x = 0.4 m driven in +y at 8 cm/s, and a robot that does not move (wheels off the floor, a
+  // stalled drive). The command saturates while e2 swings through pi/2; a raised surge gain
+  // there flipped u from +u_max to -u_max in one step. The gate stays down while a command is
+  // saturated, so u changes by a small part of u_max per step, as with the fast return off.
+  const Line ref{Vec2(0.4, -0.2), Vec2(0.0, 0.08)};
+  std::vector<Obstacle> obs = {make_obstacle(Vec2(0.5, 1.2), Vec2::Zero(), 0.12, 0.18)};
+  obs[0].beta = 0.0056;
+  const Pose pose{0.0, -0.5, 1.5707963267948966};
+  const double dt = 0.01;
+  for (const double rate : {0.0, 2.0}) {
+    CAPTURE(rate);
+    Controller c(lab_safe_params(rate));
+    c.reset(0.0, pose, ref.sample(0.0), obs);
+    double u_prev = 0.0, jump = 0.0;
+    bool saturated = false;
+    for (int k = 0; k < 3000; ++k) {
+      const double t = k * dt;
+      const Command cmd = c.step(t, pose, ref.sample(t), obs, dt);
+      REQUIRE(std::isfinite(cmd.u));
+      if (cmd.status & status::u_saturated) saturated = true;
+      if (cmd.status & (status::u_saturated | status::w_saturated)) CHECK(c.return_gate() == 0.0);
+      if (k > 0) jump = std::max(jump, std::abs(cmd.u - u_prev));
+      u_prev = cmd.u;
+    }
+    CHECK(saturated);  // the situation the test is about
+    MESSAGE("largest step-to-step change of u: " << jump << " m/s (u_max 0.4)");
+    CHECK(jump <= 0.1 * 0.4);
+  }
 }

@@ -12,6 +12,7 @@
 #include <cmath>
 
 #include "safetrack/enums.hpp"
+#include "safetrack/series_math.hpp"
 #include "safetrack/types.hpp"
 
 namespace safetrack {
@@ -82,6 +83,21 @@ inline double eta_step_one_exp(double eta, double c, double kappa, double tau, d
     return std::max(eta * std::exp(-x) + 0.0, 0.0);
   }
   const double gain = -std::expm1(-x);
+  return std::max(eta * (1.0 - gain) + target * gain, 0.0);
+}
+
+//! eta_step_one_exp with the exponential of a short step (x = c kappa dt <= kSeriesMaxX) by its
+//! Taylor series (series_math.hpp, within an ulp of std::exp / std::expm1): the safe law's
+//! advance (docs/safe_law.md 3.17, second pass). Same range guarantees as eta_step_one_exp.
+inline double eta_step_series(double eta, double c, double kappa, double tau, double dt) {
+  const double x = c * kappa * dt;
+  if (!(x <= kSeriesMaxX) || !(x >= 0.0)) return eta_step_one_exp(eta, c, kappa, tau, dt);
+  const double target = tau / kappa;
+  if (target == 0.0) {  // as eta_step_exact: at rest, or a pure decay
+    if (eta == 0.0) return 0.0;
+    return std::max(eta * exp_neg_series(x) + 0.0, 0.0);
+  }
+  const double gain = one_minus_exp_neg_series(x);
   return std::max(eta * (1.0 - gain) + target * gain, 0.0);
 }
 

@@ -374,7 +374,7 @@ class Controller {
       return_advance(dt);
     }
     if (params_.method == Method::safe && timed) {
-      advance_eta(dt, eta_step_one_exp);  // one exponential per side (3.17)
+      advance_eta(dt, eta_step_series);  // one exponential per side, a series for short steps (3.17)
     } else if (params_.method != Method::inflexible && timed) {
       advance_eta(dt, eta_step_exact);
     }
@@ -505,7 +505,9 @@ class Controller {
       const FlexibleBounds fb = flexible_bounds(s.inflexible, s.eta_r, s.eta_l);
       s.ebar_r = fb.ebar_r;
       s.ebar_l = fb.ebar_l;
-      s.transform = transform_error(s.e, s.ebar_r, s.ebar_l, P.q_max);
+      s.transform = P.method == Method::safe  // tan by its series (3.17, second pass)
+                        ? transform_error_series(s.e, s.ebar_r, s.ebar_l, P.q_max)
+                        : transform_error(s.e, s.ebar_r, s.ebar_l, P.q_max);
       if (s.transform.saturated) st |= status::bound_violation;
       if (flexible) {
         const AuxiliaryGains g = auxiliary_gains(s.e, s.ebar_r, s.ebar_l);
@@ -523,7 +525,7 @@ class Controller {
         const double nominal = i == 0 ? e1_target() : 0.0;
         const double q = S > 0.0 ? (2.0 * nominal - s.ebar_r + s.ebar_l) / S : 0.0;
         const bool clipped = !(std::abs(q) < kRefQ[i]);
-        s.zeta_ref = std::tan(0.5 * kPi * std::clamp(q, -kRefQ[i], kRefQ[i]));
+        s.zeta_ref = tan_half_pi(std::clamp(q, -kRefQ[i], kRefQ[i]));
         if (i == 0 && !clipped) {
           // d zeta(e_n; ebar_r, ebar_l) / dt, the partials of eq. (6) at e = e_n (section 5),
           // with eta' of (7) without sigma (the safe law is flexible: the rates just computed):
@@ -769,13 +771,9 @@ class Controller {
   //! not the measured one, a second sincos, of its heading.
   ErrorAngles safe_angles(const Pose& pose, const Pose& tracking, const TrackingErrors& te,
                           std::uint32_t st) noexcept {
-    cos_phi_ = std::cos(pose.phi);
-    sin_phi_ = std::sin(pose.phi);
+    sin_cos_series(pose.phi, sin_phi_, cos_phi_);  // (3.17, second pass: no libm call)
     double c = cos_phi_, s = sin_phi_;
-    if (tracking.phi != pose.phi) {
-      c = std::cos(tracking.phi);
-      s = std::sin(tracking.phi);
-    }
+    if (tracking.phi != pose.phi) sin_cos_series(tracking.phi, s, c);
     ErrorAngles a;
     if (st & status::e1_floor) {
       a.cos_phi_d = std::cos(te.phi_d);

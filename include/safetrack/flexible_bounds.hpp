@@ -11,6 +11,7 @@
 #include <cmath>
 
 #include "safetrack/performance_function.hpp"
+#include "safetrack/series_math.hpp"
 #include "safetrack/types.hpp"
 
 namespace safetrack {
@@ -45,8 +46,11 @@ inline constexpr double kRecoveryQ = 0.9;
 //! Eqs. (5)-(6) with saturation: when |N/S| >= q_max (the error is at or outside the band, or
 //! the band is empty) q is clipped to +-q_max, so zeta and the Lambdas stay finite, and
 //! `saturated` is set. q_max = 1 - 1e-9 keeps |zeta| <= about 6.4e8.
-inline Transformed transform_error(double e, double ebar_r, double ebar_l,
-                                   double q_max = 1.0 - 1e-9) {
+namespace detail {
+//! transform_error with tan(pi q / 2) computed by `tan_half_pi_q` (q -> tan(0.5 kPi q)).
+template <class TanHalfPi>
+inline Transformed transform_error_with(double e, double ebar_r, double ebar_l, double q_max,
+                                        TanHalfPi tan_half_pi_q) {
   Transformed t;
   const double S = ebar_r + ebar_l;
   double q = (S > 0.0) ? (2.0 * e - ebar_r + ebar_l) / S : (e >= 0.0 ? 1.0 : -1.0);
@@ -55,7 +59,7 @@ inline Transformed transform_error(double e, double ebar_r, double ebar_l,
     q = (q >= 0.0) ? q_max : -q_max;  // NaN also lands here (q >= 0 false -> -q_max)
   }
   t.q = q;
-  t.zeta = std::tan(0.5 * kPi * q);
+  t.zeta = tan_half_pi_q(q);
   const double g = (1.0 + t.zeta * t.zeta) * kPi;
   // A saturated error is evaluated at the boundary point with the clipped q, so that the signs
   // of Lam_r < 0 < Lam_l are kept. S is floored so an empty band gives large, finite values.
@@ -70,6 +74,21 @@ inline Transformed transform_error(double e, double ebar_r, double ebar_l,
   t.lam_r = -g * (ee + ebar_l) / (Sp * Sp);
   t.lam_l = g * (ebar_r - ee) / (Sp * Sp);
   return t;
+}
+}  // namespace detail
+
+inline Transformed transform_error(double e, double ebar_r, double ebar_l,
+                                   double q_max = 1.0 - 1e-9) {
+  return detail::transform_error_with(e, ebar_r, ebar_l, q_max,
+                                      [](double q) { return std::tan(0.5 * kPi * q); });
+}
+
+//! transform_error with zeta = tan_half_pi(q) (series_math.hpp, within 2 ulp of std::tan): the
+//! safe law's step (docs/safe_law.md 3.17, second pass).
+inline Transformed transform_error_series(double e, double ebar_r, double ebar_l,
+                                          double q_max = 1.0 - 1e-9) {
+  return detail::transform_error_with(e, ebar_r, ebar_l, q_max,
+                                      [](double q) { return tan_half_pi(q); });
 }
 
 }  // namespace safetrack

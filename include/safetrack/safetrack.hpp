@@ -4,6 +4,7 @@
 //! robots (flexible performance funnels, auxiliary system, position-heading CBF, analytic filter).
 
 #include "safetrack/types.hpp"
+#include "safetrack/series_math.hpp"
 #include "safetrack/enums.hpp"
 #include "safetrack/unicycle.hpp"
 #include "safetrack/tracking_errors.hpp"

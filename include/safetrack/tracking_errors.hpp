@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "safetrack/series_math.hpp"
 #include "safetrack/types.hpp"
 
 namespace safetrack {
@@ -29,13 +30,14 @@ inline TrackingErrors tracking_errors(const Pose& pose, const Vec2& p_d) {
 }
 
 //! Eq. (2) with e1 = sqrt(xe^2 + ye^2) in place of hypot (the safe law's step, docs/safe_law.md
-//! 3.17: within an ulp of it, and no overflow for |p_d - p| below 1e154 m).
+//! 3.17: within an ulp of it, and no overflow for |p_d - p| below 1e154 m) and phi_d by
+//! atan2_series (3.17, second pass: within 2 ulp of std::atan2).
 inline TrackingErrors tracking_errors_sqrt(const Pose& pose, const Vec2& p_d) {
   TrackingErrors e;
   e.xe = p_d.x() - pose.x;
   e.ye = p_d.y() - pose.y;
   e.e1 = std::sqrt(e.xe * e.xe + e.ye * e.ye);
-  e.phi_d = std::atan2(e.ye, e.xe);
+  e.phi_d = atan2_series(e.ye, e.xe);
   e.e2 = wrap_angle(e.phi_d - pose.phi);
   return e;
 }

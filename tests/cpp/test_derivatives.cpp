@@ -28,6 +28,17 @@ Vec2 random_vec(std::mt19937_64& g, double lo, double hi) {
   return Vec2(uniform(g, lo, hi), uniform(g, lo, hi));
 }
 
+constexpr double kEps = std::numeric_limits<double>::epsilon() / 2;  // 2^-53
+
+// |a - b| in units of the last place of b (ulp(b) = 2^(exponent of b - 52); 0 when equal).
+double ulp_distance(double a, double b) {
+  if (a == b) return 0.0;
+  if (!std::isfinite(a) || !std::isfinite(b)) return kInf;
+  int e = 0;
+  std::frexp(b == 0.0 ? std::numeric_limits<double>::min() : b, &e);
+  return std::abs(a - b) / std::ldexp(1.0, std::max(e - 53, -1074));
+}
+
 // Central difference of f over [-h, h].
 template <class F>
 double central(F f, double h) {
@@ -336,7 +347,7 @@ TEST_CASE("auxiliary system: eta_step_one_exp stays within 1e-15 of eta_step_exa
   CHECK(eta_step_one_exp(1.0, std::nan(""), 0.5, 1.0, 1e-3) == 2.0);  // NaN gain: the equilibrium
 }
 
-TEST_CASE("tracking errors: the sqrt form is within an ulp or two of hypot's") {
+TEST_CASE("tracking errors: the sqrt form is within an ulp or two of hypot's, phi_d of atan2's") {
   auto g = st_test::rng(108);
   const std::size_t n = st_test::scaled(1, 100000);
   int fails = 0;
@@ -346,9 +357,141 @@ TEST_CASE("tracking errors: the sqrt form is within an ulp or two of hypot's") {
     const Vec2 pd(uniform(g, -span, span), uniform(g, -span, span));
     const TrackingErrors a = tracking_errors_sqrt(pose, pd), b = tracking_errors(pose, pd);
     ST_LOOP_CHECK(fails, std::abs(a.e1 - b.e1) <= 4e-16 * b.e1, "e1 " << a.e1 << " vs " << b.e1);
-    ST_LOOP_CHECK(fails, a.xe == b.xe && a.ye == b.ye && a.phi_d == b.phi_d && a.e2 == b.e2, "angles differ");
+    ST_LOOP_CHECK(fails, a.xe == b.xe && a.ye == b.ye, "differences differ");
+    // phi_d by atan2_series (3.17, second pass): within 3 ulp; e2 = wrap(phi_d - phi) the same
+    // up to the 2 pi branch and the rounding of the difference (|phi_d - phi| < 16: 4 ulp of 16)
+    ST_LOOP_CHECK(fails, ulp_distance(a.phi_d, b.phi_d) <= 3.0, "phi_d " << a.phi_d << " vs " << b.phi_d);
+    ST_LOOP_CHECK(fails, std::abs(std::remainder(a.e2 - b.e2, 2.0 * kPi)) <= 8.0 * kEps * 16.0,
+                  "e2 " << a.e2 << " vs " << b.e2);
   }
   CHECK(fails == 0);
+}
+
+// ---- series_math.hpp: the safe law's libm replacements (docs/safe_law.md 3.17, second pass) ----
+
+TEST_CASE("series math: e^-x and 1 - e^-x by their series are within 2 ulp of std::exp, -expm1") {
+  auto g = st_test::rng(109);
+  const std::size_t n = st_test::scaled(1, 100000);
+  int fails = 0;
+  double worst[2] = {0.0, 0.0};
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = (coin(g) ? uniform(g, 0.0, 1.0) : std::exp(uniform(g, std::log(1e-300), 0.0))) *
+                     kSeriesMaxX;
+    const double a = exp_neg_series(x), b = std::exp(-x);
+    const double c = one_minus_exp_neg_series(x), d = -std::expm1(-x);
+    worst[0] = std::max(worst[0], ulp_distance(a, b));
+    worst[1] = std::max(worst[1], ulp_distance(c, d));
+    ST_LOOP_CHECK(fails, ulp_distance(a, b) <= 2.0, "x " << x << ": " << a << " vs " << b);
+    ST_LOOP_CHECK(fails, ulp_distance(c, d) <= 2.0, "x " << x << ": " << c << " vs " << d);
+  }
+  MESSAGE("max ulp: e^-x " << worst[0] << ", 1 - e^-x " << worst[1]);
+  CHECK(fails == 0);
+  CHECK(exp_neg_series(0.0) == 1.0);
+  CHECK(one_minus_exp_neg_series(0.0) == 0.0);
+}
+
+TEST_CASE("series math: eta_step_series stays within 1e-15 of eta_step_exact and in its range") {
+  auto g = st_test::rng(110);
+  const std::size_t n = st_test::scaled(1, 100000);
+  int fails = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    std::array<double, 5> x = draw_eta_step(g, 0.3, 0.3);
+    // half of the draws with a short step (x = c kappa dt <= kSeriesMaxX: the series)
+    if (coin(g) && x[1] < kInf) x[4] = uniform(g, 0.0, 1.0) * kSeriesMaxX / (x[1] * x[2]);
+    const double eta = x[0], c = x[1], kappa = x[2], tau = x[3], dt = x[4];
+    const double a = eta_step_series(eta, c, kappa, tau, dt), b = eta_step_exact(eta, c, kappa, tau, dt);
+    const double target = tau / kappa;
+    const double scale = std::max(eta, target);
+    ST_LOOP_CHECK(fails, std::isfinite(a) && a >= 0.0, "eta " << eta << " tau " << tau << ": " << a);
+    ST_LOOP_CHECK(fails, std::abs(a - b) <= 1e-15 * scale,
+                  "eta " << eta << " c " << c << " tau " << tau << " dt " << dt << ": " << a << " vs " << b);
+    ST_LOOP_CHECK(fails, a >= std::min(eta, target) * (1 - 1e-15) && a <= scale * (1 + 1e-15), "range " << a);
+  }
+  CHECK(fails == 0);
+  CHECK(eta_step_series(2.0, 1.0, 0.5, 1.0, 0.0) == 2.0);
+  CHECK(eta_step_series(2.0, kInf, 0.5, 1.0, 1e-3) == 2.0);
+  CHECK(eta_step_series(0.0, 1.0, 0.5, 0.0, 1e-3) == 0.0);
+  CHECK(eta_step_series(7.0, 1.0, 0.5, 0.0, 1e9) == 0.0);
+  CHECK(eta_step_series(1.0, std::nan(""), 0.5, 1.0, 1e-3) == 2.0);  // NaN gain: the equilibrium
+}
+
+TEST_CASE("series math: tan_half_pi(q) is within 3 ulp of std::tan(0.5 kPi q), also near the poles") {
+  auto g = st_test::rng(111);
+  const std::size_t n = st_test::scaled(1, 100000);
+  int fails = 0;
+  double worst = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    // uniform on (-1, 1), or 1 - 10^-u near the poles (the transformation's saturation)
+    const double q = coin(g) ? uniform(g, -1.0, 1.0)
+                             : (coin(g) ? 1.0 : -1.0) * (1.0 - std::pow(10.0, -uniform(g, 0.0, 12.0)));
+    const double a = tan_half_pi(q), b = std::tan(0.5 * kPi * q);
+    worst = std::max(worst, ulp_distance(a, b));
+    ST_LOOP_CHECK(fails, ulp_distance(a, b) <= 3.0, "q " << q << ": " << a << " vs " << b);
+  }
+  MESSAGE("max ulp " << worst);
+  CHECK(fails == 0);
+  CHECK(tan_half_pi(0.0) == 0.0);
+  CHECK(tan_half_pi(1.0) == std::tan(0.5 * kPi));  // cot of the 6.1e-17 left of pi / 2
+  CHECK(tan_half_pi(-0.5) == -tan_half_pi(0.5));
+  // the transformation with it: every field close to transform_error's
+  for (std::size_t i = 0; i < n / 10; ++i) {
+    const double ebar_r = uniform(g, 0.01, 5.0), ebar_l = uniform(g, 0.01, 5.0);
+    const double e = uniform(g, -1.2 * ebar_l, 1.2 * ebar_r);
+    const Transformed a = transform_error_series(e, ebar_r, ebar_l), b = transform_error(e, ebar_r, ebar_l);
+    ST_LOOP_CHECK(fails, a.saturated == b.saturated && a.q == b.q && a.recovery == b.recovery, "e " << e);
+    const double xs[4] = {a.zeta, a.lam, a.lam_r, a.lam_l}, ys[4] = {b.zeta, b.lam, b.lam_r, b.lam_l};
+    for (int j = 0; j < 4; ++j)  // (plain arrays: doctest's INFO captures what it prints)
+      ST_LOOP_CHECK(fails, ulp_distance(xs[j], ys[j]) <= 8.0, "e " << e << ": " << xs[j] << " vs " << ys[j]);
+  }
+  CHECK(fails == 0);
+}
+
+TEST_CASE("series math: atan2_series is within 3 ulp of std::atan2, special values by it") {
+  auto g = st_test::rng(112);
+  const std::size_t n = st_test::scaled(1, 100000);
+  int fails = 0;
+  double worst = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double s = std::exp(uniform(g, -60.0, 60.0));
+    const double y = uniform(g, -1.0, 1.0) * s * (coin(g, 0.2) ? 1e-9 : 1.0);
+    const double x = uniform(g, -1.0, 1.0) * s * (coin(g, 0.2) ? 1e-9 : 1.0);
+    const double a = atan2_series(y, x), b = std::atan2(y, x);
+    worst = std::max(worst, ulp_distance(a, b));
+    ST_LOOP_CHECK(fails, ulp_distance(a, b) <= 3.0, "(" << y << ", " << x << "): " << a << " vs " << b);
+  }
+  MESSAGE("max ulp " << worst);
+  CHECK(fails == 0);
+  for (const double y : {0.0, -0.0, 1.0, -1.0, kInf, -kInf})
+    for (const double x : {0.0, -0.0, 1.0, -1.0, kInf, -kInf}) {
+      const double a = atan2_series(y, x), b = std::atan2(y, x);
+      CHECK(std::memcmp(&a, &b, sizeof a) == 0);
+    }
+  CHECK(std::isnan(atan2_series(kNaN, 1.0)));
+  CHECK(atan2_series(1.0, 1.0) == std::atan2(1.0, 1.0));
+}
+
+TEST_CASE("series math: sin_cos_series is within 2^-52 of std::sin, std::cos") {
+  auto g = st_test::rng(113);
+  const std::size_t n = st_test::scaled(1, 100000);
+  int fails = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    // wide, moderate, and next to multiples of pi / 2 (where the reduction cancels)
+    const int kind = st_test::uniform_int(g, 0, 2);
+    const double phi = kind == 0   ? uniform(g, -1e5, 1e5)
+                       : kind == 1 ? uniform(g, -10.0, 10.0)
+                                   : 0.5 * kPi * st_test::uniform_int(g, -40, 40) + uniform(g, -1e-8, 1e-8);
+    double s = 0.0, c = 0.0;
+    sin_cos_series(phi, s, c);
+    ST_LOOP_CHECK(fails, std::abs(s - std::sin(phi)) <= 2.0 * kEps && std::abs(c - std::cos(phi)) <= 2.0 * kEps,
+                  "phi " << phi << ": " << s << ", " << c);
+    ST_LOOP_CHECK(fails, std::abs(s) <= 1.0 && std::abs(c) <= 1.0, "phi " << phi);
+  }
+  CHECK(fails == 0);
+  double s = 0.0, c = 0.0;
+  sin_cos_series(0.0, s, c);
+  CHECK((s == 0.0 && c == 1.0));
+  sin_cos_series(2e5, s, c);  // beyond the reduction's range: libm
+  CHECK((s == std::sin(2e5) && c == std::cos(2e5)));
 }
 
 TEST_CASE("auxiliary system: eta_step_exact equals the analytic solution and small-step RK4") {

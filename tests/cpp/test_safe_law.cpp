@@ -558,7 +558,8 @@ TEST_CASE("safe law: rows and diagnostics follow changing obstacles, counts and 
     const Diagnostics& d = c.diagnostics();
     ST_LOOP_CHECK(fails, d.n_obstacles == n && d.h.size() == n && d.active.size() == n, "step " << i);
     // Row k from scratch (noise-free sensing: eps_p = hold (u_max + |v_o|), eps_phi = hold w_max).
-    const double cphi = std::cos(pose.phi), sphi = std::sin(pose.phi);
+    double cphi = 0.0, sphi = 0.0;  // the step's one sincos (3.17, second pass: by its series)
+    sin_cos_series(pose.phi, sphi, cphi);
     for (std::size_t k = 0; k < n && k < d.h.size(); ++k) {
       const Obstacle& o = obs[k];
       const double r = o.safe_radius();

@@ -795,12 +795,22 @@ class Controller {
     const double cphi = cos_phi_, sphi = sin_phi_;  // of pose.phi, from safe_angles()
     const MarginInputs mi = margin_inputs();
     const double hold = mi.hold, u_lim = mi.u_lim, eps_phi = mi.eps_phi;
+    // The margin inputs every slot shares: a new generation when they change (3.17, second pass)
+    const double shared[3] = {hold, u_lim, eps_phi};
+    if (std::memcmp(shared, margin_shared_, sizeof shared) != 0) {
+      std::memcpy(margin_shared_, shared, sizeof shared);
+      ++margin_gen_;
+    }
     for (std::size_t k = 0; k < obstacles.size; ++k) {
       const Obstacle& o = obstacles[k];
-      const double r = o.safe_radius();
-      const double beta = std::max(o.beta, P.beta_ratio * r * r);
-      const double eps_p = kNoiseSigmas * P.position_noise + hold * (u_lim + o.velocity.norm());
-      const RobustCbf& m = robust_memo_[k].get(beta, r, eps_p, eps_phi);
+      RobustMemo& memo = robust_memo_[k];
+      if (!memo.holds(o, margin_gen_)) {
+        const double r = o.safe_radius();
+        const double beta = std::max(o.beta, P.beta_ratio * r * r);
+        const double eps_p = kNoiseSigmas * P.position_noise + hold * (u_lim + o.velocity.norm());
+        memo.set(o, margin_gen_, robust_cbf(beta, r, eps_p, eps_phi));
+      }
+      const RobustCbf& m = memo.value;
       const double lam = hw_lambda_[k];
       JointCbfRow row;
       if (lam < 1.0) {  // a start outside the safe set: scaled weight, growing back
@@ -1333,22 +1343,38 @@ class Controller {
     }
   }
 
-  //! robust_cbf() of one obstacle slot, memoised on its four arguments (compared bit for bit, so
-  //! the result is the one a fresh call gives). They change only with the obstacle, the limits or
-  //! the hold interval, and the asin and divisions are the costliest part of a joint row.
+  //! robust_cbf() of one obstacle slot, memoised on what its arguments are made of: the
+  //! obstacle's radius, margin, beta and velocity, and the generation of the margin inputs all
+  //! slots share (hold, u_lim, eps_phi; joint_rows starts a new one when one of them changes;
+  //! the parameters are fixed). They change only with the obstacle, the limits or the hold
+  //! interval, and the asin and divisions are the costliest part of a joint row. The fields are
+  //! compared with == (3.17, second pass: no key to assemble), beta bit for bit: the obstacle is
+  //! valid (finite, R > 0), and the one pair of different doubles that compare equal, -0 and +0,
+  //! gives the same arguments through R + rho and |v| (not through max(beta, .)), so the result
+  //! is the one a fresh call gives.
   struct RobustMemo {
-    double arg[4] = {kNaN, kNaN, kNaN, kNaN};  //!< beta, r, eps_p, eps_phi (NaN: empty)
+    double radius = kNaN, margin = kNaN, beta = kNaN, vx = kNaN, vy = kNaN;  //!< NaN: empty
+    std::uint64_t gen = 0;  //!< margin_gen_ of the value (0: none)
     RobustCbf value;
-    const RobustCbf& get(double beta, double r, double eps_p, double eps_phi) noexcept {
-      const double now[4] = {beta, r, eps_p, eps_phi};
-      if (std::memcmp(now, arg, sizeof now) != 0) {
-        std::memcpy(arg, now, sizeof now);
-        value = robust_cbf(beta, r, eps_p, eps_phi);
-      }
-      return value;
+    bool holds(const Obstacle& o, std::uint64_t g) const noexcept {
+      return gen == g && o.radius == radius && o.margin == margin &&
+             std::memcmp(&o.beta, &beta, sizeof beta) == 0 && o.velocity.x() == vx &&
+             o.velocity.y() == vy;
+    }
+    void set(const Obstacle& o, std::uint64_t g, const RobustCbf& v) noexcept {
+      radius = o.radius;
+      margin = o.margin;
+      beta = o.beta;
+      vx = o.velocity.x();
+      vy = o.velocity.y();
+      gen = g;
+      value = v;
     }
   };
   static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  //! Safe law: the margin inputs of the last joint_rows (NaN: none) and their generation.
+  double margin_shared_[3] = {kNaN, kNaN, kNaN};
+  std::uint64_t margin_gen_ = 0;
 
   ControllerParams params_;
   AngularSpeedFilter filter_;

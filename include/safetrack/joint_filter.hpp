@@ -180,7 +180,10 @@ class JointFilter {
         continue;
       }
       const double v = au * xu + aw * xw - bb;
-      if (v <= tol * (std::abs(bb) + r.l1 * xs)) {
+      const double tk = tol * (std::abs(bb) + r.l1 * xs);
+      if (v <= tk) {
+        r.v = v;  // (the final pass's v and tolerance when x stays here: see below)
+        r.tol = tk;
         kept_[nk++] = Kept{au, aw, bb, r.l1};
         continue;
       }
@@ -260,8 +263,11 @@ class JointFilter {
       if (r.state != RowKind::invalid && raw > res.max_violation) res.max_violation = raw;
       switch (r.state) {
         case RowKind::kept: {
-          const double v = r.au * zu + r.aw * zw - r.b;
-          const double tk = row_tol(r, zu, zw, tol);
+          // Unmoved, (zu, zw) is the box-clipped target x of the first pass bit for bit (su_ u
+          // clipped to U_ = su_ u_max is su_ times u clipped to u_max: the product is monotone),
+          // so every row was kept there with the same v and tolerance (row_tol at x).
+          const double v = moved ? r.au * zu + r.aw * zw - r.b : r.v;
+          const double tk = moved ? row_tol(r, zu, zw, tol) : r.tol;
           if (v > tk) bad = true;
           if (v >= -tk) s = JointRowState::active;
           break;
@@ -294,6 +300,7 @@ class JointFilter {
   enum class RowKind : std::uint8_t { kept, vacuous, zero_violated, invalid, inconsistent };
   struct Row {
     double au = 0.0, aw = 0.0, b = 0.0, l1 = 0.0;  // scaled (and power-of-two rescaled) row
+    double v = 0.0, tol = 0.0;  // kept at the first pass's x: au x_u + aw x_w - b, its tolerance
     RowKind state = RowKind::kept;
   };
   struct Kept {  // a kept row, stored contiguously for the one-dimensional passes

@@ -273,6 +273,9 @@ class Controller {
     esc_reverse_ = false;
     esc_cluster_ = false;
     esc_next_k_ = -1;
+    esc_block_k_ = -1;
+    esc_back_ = false;
+    esc_candidate_back_ = false;
     escapes_ = 0;
     ret_gate_ = ret_extra_ = 0.0;
     ret_clear_ = false;
@@ -994,11 +997,18 @@ class Controller {
                      kEscapeSlack * m.beta);
   }
 
-  //! Obstacles k and j are *joined* (3.14) when their circulation circles (radius d_e) meet:
-  //! the escape round one cannot pass between them.
+  //! The joining radius of obstacle k [m] (3.14): the circulation circle widened by its own
+  //! annulus, 2 d_e - r~.
+  double join_radius(std::size_t k) const noexcept {
+    return 2.0 * escape_radius(k) - robust_memo_[k].value.r;
+  }
+
+  //! Obstacles k and j are *joined* (3.14) when their joining discs (join_radius) meet: the
+  //! gap between the safe discs is narrower than the two circulation annuli twice over, and the
+  //! escape round one does not pass between them.
   bool escape_joined(std::size_t k, std::size_t j, Span<Obstacle> obstacles) const noexcept {
     const Vec2 dc = obstacles[j].position - obstacles[k].position;
-    const double s = escape_radius(k) + escape_radius(j);
+    const double s = join_radius(k) + join_radius(j);
     return dc.squaredNorm() < s * s;
   }
 
@@ -1062,6 +1072,7 @@ class Controller {
     target_w_ = d.w_star;
     esc_dir_next_ = esc_dir_;
     esc_next_k_ = esc_k_;
+    esc_block_k_ = -1;
     esc_along_ = 0.0;
     esc_cluster_ = false;
     if (esc_k_ < 0) return;
@@ -1100,7 +1111,8 @@ class Controller {
     const double phi_o = f.psi_r + kPi;  // bearing of the obstacle from the robot
     // (Reversing, after a blocked escape: the same motion with the heading turned by pi, so the
     // robot backs out along the circle without turning round in the gap that blocked it.)
-    const double theta_t = dir * (0.5 * kPi + delta) - kPi + (esc_reverse_ ? kPi : 0.0);
+    const bool backing = esc_reverse_ != esc_back_;
+    const double theta_t = dir * (0.5 * kPi + delta) - kPi + (backing ? kPi : 0.0);
     // Turn on the branch that never faces the obstacle (theta = 0): both angles in [0, 2 pi).
     auto unit = [](double a) {
       double r = std::fmod(a, 2.0 * kPi);
@@ -1119,7 +1131,7 @@ class Controller {
         cluster ? u_cap : std::clamp(dir * psi_d_dot * f.d + P.alpha * f.d * gap, 0.0, u_cap);
     esc_along_ = std::isfinite(along) ? along : 0.0;
     const double u = (std::isfinite(along) ? along : 0.0) * std::max(0.0, std::cos(err)) *
-                     (esc_reverse_ ? -1.0 : 1.0);
+                     (backing ? -1.0 : 1.0);
     // Feed-forward: the rate of the robot's angle about the obstacle at u.
     const double rvx = u * cos_phi_ - o.velocity.x();
     const double rvy = u * sin_phi_ - o.velocity.y();
@@ -1165,17 +1177,28 @@ class Controller {
       // Hand-over (3.14): the circulation enters the circulation disc of another obstacle ahead
       // (its centre on the side the escape moves to): go on round that one, in the same sense
       // (the cluster's outer boundary keeps the cluster on the same side). The nearest one.
+      // A blocked escape whose way is barred by another obstacle ahead (its row binds) is handed
+      // over to it instead of backing out (esc_block_k_, used by advance() when stuck).
       esc_next_k_ = esc_k_;
+      esc_block_k_ = -1;
       {
         const double tx = -esc_dir_next_ * f.dy / f.d, ty = esc_dir_next_ * f.dx / f.d;
-        double best_j = 0.0;
+        const double room_k = f.d - escape_radius(k);
+        double best_j = kInf, best_h = kInf;
         for (std::size_t j = 0; j < obstacles.size; ++j) {
           if (j == k) continue;
           const double jx = obstacles[j].position.x() - pose.x;
           const double jy = obstacles[j].position.y() - pose.y;
-          const double dj = std::sqrt(jx * jx + jy * jy);
-          const double room = dj - escape_radius(j);
-          if (!(room < best_j) || !(jx * tx + jy * ty > 0.0)) continue;
+          if (!(jx * tx + jy * ty > 0.0)) continue;  // behind
+          if (jstate_[j] == JointRowState::active && d.h[j] < best_h) {
+            best_h = d.h[j];
+            esc_block_k_ = static_cast<int>(j);
+          }
+          // inside j's circulation circle, or (a concave corner of a cluster) nearer to it than
+          // to this one's
+          const double room = std::sqrt(jx * jx + jy * jy) - escape_radius(j);
+          if (!(room < best_j)) continue;
+          if (!(room < 0.0) && !(room < room_k && escape_joined(k, j, obstacles))) continue;
           best_j = room;
           esc_next_k_ = static_cast<int>(j);
         }
@@ -1220,11 +1243,21 @@ class Controller {
     const double toward = tie ? std::abs(v_t) : (gap >= 0.0 ? v_t : -v_t);
     if (!(toward < stall_speed(ref))) return;
     esc_candidate_ = cand;
+    const double cross = f.dx * sin_phi_ - f.dy * cos_phi_;
     if (!tie) {
       esc_candidate_dir_ = gap >= 0.0 ? 1.0 : -1.0;
     } else {  // near the antipode: the way the robot heads (counterclockwise: +1)
-      const double cross = f.dx * sin_phi_ - f.dy * cos_phi_;
       esc_candidate_dir_ = cross >= 0.0 ? 1.0 : -1.0;
+    }
+    esc_candidate_back_ = false;
+    if (esc_candidate_dir_ * cross < 0.0) {
+      for (std::size_t j = 0; j < obstacles.size; ++j) {
+        if (j == k || !escape_joined(k, j, obstacles)) continue;
+        const Vec2 dj = pose.position() - obstacles[j].position;
+        if (!(dj.norm() < join_radius(j))) continue;
+        esc_candidate_back_ = true;
+        break;
+      }
     }
   }
 
@@ -1315,7 +1348,11 @@ class Controller {
       }
       esc_stall_ = esc_blocked_ ? esc_stall_ + dt : std::max(0.0, esc_stall_ - dt);
       const bool stuck = esc_stall_ * params_.alpha >= kEscapeStuck;
-      if (stuck && !esc_reverse_) {  // blocked: back out the other way round
+      if (stuck && esc_block_k_ >= 0 && !esc_clear_) {  // barred by the next disc: round it (3.14)
+        esc_k_ = esc_block_k_;
+        esc_stall_ = 0.0;
+        ++handovers_;
+      } else if (stuck && !esc_reverse_) {  // blocked: back out the other way round
         esc_dir_ = -esc_dir_;
         esc_reverse_ = true;
         esc_stall_ = 0.0;
@@ -1330,6 +1367,7 @@ class Controller {
       esc_k_ = esc_candidate_;
       esc_dir_ = esc_candidate_dir_;
       esc_reverse_ = false;
+      esc_back_ = esc_candidate_back_;
       esc_stall_ = 0.0;
       ++escapes_;
     }
@@ -1385,8 +1423,11 @@ class Controller {
   bool esc_blocked_ = false;  //!< the escape's own progress blocked (last evaluate)
   double esc_along_ = 0.0;    //!< the speed along the circle the escape asked for [m/s]
   bool esc_reverse_ = false;  //!< backing out the other way round after a blocked escape
+  bool esc_back_ = false;     //!< the escape drives backwards from its start (3.14)
+  bool esc_candidate_back_ = false;
   bool esc_cluster_ = false;  //!< the path blocked by the escape disc's cluster (3.14)
   int esc_next_k_ = -1;       //!< hand-over to this obstacle (3.14), or esc_k_
+  int esc_block_k_ = -1;      //!< the binding obstacle ahead of a blocked escape (3.14), or -1
   std::uint64_t escapes_ = 0;
   //! Safe law, the fast return (3.18): the gate g in [0, 1], g (L_f - l_1) [1/s] (used by the
   //! surge law), and whether the last evaluate() found nothing that needs the room.

@@ -997,13 +997,13 @@ class Controller {
                      kEscapeSlack * m.beta);
   }
 
-  //! The joining radius of obstacle k [m] (3.14): the circulation circle widened by its own
+  //! The joining radius of obstacle k [m] (3.14.1): the circulation circle widened by its own
   //! annulus, 2 d_e - r~.
   double join_radius(std::size_t k) const noexcept {
     return 2.0 * escape_radius(k) - robust_memo_[k].value.r;
   }
 
-  //! Obstacles k and j are *joined* (3.14) when their joining discs (join_radius) meet: the
+  //! Obstacles k and j are *joined* (3.14, 3.14.1) when their joining discs (join_radius) meet: the
   //! gap between the safe discs is narrower than the two circulation annuli twice over, and the
   //! escape round one does not pass between them.
   bool escape_joined(std::size_t k, std::size_t j, Span<Obstacle> obstacles) const noexcept {
@@ -1178,7 +1178,7 @@ class Controller {
       // (its centre on the side the escape moves to): go on round that one, in the same sense
       // (the cluster's outer boundary keeps the cluster on the same side). The nearest one.
       // A blocked escape whose way is barred by another obstacle ahead (its row binds) is handed
-      // over to it instead of backing out (esc_block_k_, used by advance() when stuck).
+      // over to it instead of backing out (esc_block_k_, used by advance() when stuck; 3.14.1).
       esc_next_k_ = esc_k_;
       esc_block_k_ = -1;
       {
@@ -1249,6 +1249,9 @@ class Controller {
     } else {  // near the antipode: the way the robot heads (counterclockwise: +1)
       esc_candidate_dir_ = cross >= 0.0 ? 1.0 : -1.0;
     }
+    // The mouth of a cluster (3.14.1): facing against the escape's direction (the heading
+    // circulates about p_o the other way) inside the joining disc of a joined neighbour, the
+    // turn to the tangent would pass a disc's bearing: start backwards (heading + pi, u < 0).
     esc_candidate_back_ = false;
     if (esc_candidate_dir_ * cross < 0.0) {
       for (std::size_t j = 0; j < obstacles.size; ++j) {
@@ -1348,7 +1351,7 @@ class Controller {
       }
       esc_stall_ = esc_blocked_ ? esc_stall_ + dt : std::max(0.0, esc_stall_ - dt);
       const bool stuck = esc_stall_ * params_.alpha >= kEscapeStuck;
-      if (stuck && esc_block_k_ >= 0 && !esc_clear_) {  // barred by the next disc: round it (3.14)
+      if (stuck && esc_block_k_ >= 0 && !esc_clear_) {  // barred by the next disc: round it (3.14.1)
         esc_k_ = esc_block_k_;
         esc_stall_ = 0.0;
         ++handovers_;
@@ -1423,11 +1426,11 @@ class Controller {
   bool esc_blocked_ = false;  //!< the escape's own progress blocked (last evaluate)
   double esc_along_ = 0.0;    //!< the speed along the circle the escape asked for [m/s]
   bool esc_reverse_ = false;  //!< backing out the other way round after a blocked escape
-  bool esc_back_ = false;     //!< the escape drives backwards from its start (3.14)
+  bool esc_back_ = false;     //!< the escape drives backwards from its start (3.14.1)
   bool esc_candidate_back_ = false;
   bool esc_cluster_ = false;  //!< the path blocked by the escape disc's cluster (3.14)
   int esc_next_k_ = -1;       //!< hand-over to this obstacle (3.14), or esc_k_
-  int esc_block_k_ = -1;      //!< the binding obstacle ahead of a blocked escape (3.14), or -1
+  int esc_block_k_ = -1;      //!< the binding obstacle ahead of a blocked escape (3.14.1), or -1
   std::uint64_t escapes_ = 0;
   //! Safe law, the fast return (3.18): the gate g in [0, 1], g (L_f - l_1) [1/s] (used by the
   //! surge law), and whether the last evaluate() found nothing that needs the room.

@@ -992,6 +992,42 @@ TEST_CASE("safe law: a robot wedged between two joined safe discs escapes round 
   }
 }
 
+TEST_CASE("safe law: a robot in the mouth of a cluster backs out round it (3.14, the mouth)") {
+  // Campaign layout that parked in the mouth of the gap between two safe discs 0.40 m apart
+  // (docs/safe_law.md#design-mouth): the robot faced into the gap with both rows binding, the
+  // turn to the escape's tangent forbidden either way; the escape was blocked, backed out into
+  // the gap and ended, and the law drove back in (sampling/1ms/7/00012: final e1 70 m). Every
+  // claim is asserted at every step.
+  const ControllerParams P = safe_params();
+  const CampaignLayout L{
+      "sampling/1ms/7/00012",
+      Sinusoid{0.5444995512975678, -11.569738493961573, 0.0384153133812378, 0.0, 0.0},
+      {make_obstacle(Vec2(62.270819244381485, 12.841769773275718), Vec2::Zero(), 1.1285446381171158,
+                     2.933575428806534),
+       make_obstacle(Vec2(74.0350598144307, 6.040167675649745), Vec2::Zero(), 1.8465623934785003,
+                     2.655689156911137),
+       make_obstacle(Vec2(102.63328928818012, -6.692934862612733), Vec2::Zero(),
+                     1.2656593524522108, 2.368117836385512),
+       make_obstacle(Vec2(86.4592804770024, 5.128324608097802), Vec2::Zero(), 1.2261223964895063,
+                     2.064387563882016),
+       make_obstacle(Vec2(54.685901552465836, 10.572520959667514), Vec2::Zero(),
+                     1.0418677842390602, 2.415039467215406)},
+      Pose{1.3533322726015486, -12.102995339517332, 1.044766084617879}, 230.86455815285456};
+  LoopStats st;
+  int fails = 0;
+  const SimulationResult r = check_run(P, L.ref, L.obs, L.start, 0.001, L.t_final, st, fails);
+  CHECK(fails == 0);
+  REQUIRE(r.rows() > 0);
+  CHECK(r.e1.back() < 1.0);  // tracking at the end (70 m without the backwards start)
+  const EscapeTrace tr = trace_escape(P, L.ref, L.obs, L.start, 0.001, L.t_final);
+  CHECK(tr.escapes >= 1);
+  CHECK(tr.last_obstacle == -1);  // the escape ended
+  MESSAGE(L.name << ": " << tr.escapes << " escapes, " << tr.handovers << " hand-overs, "
+                 << tr.escape_steps * 0.001 << " s escaping, final e1 " << r.e1.back()
+                 << " m, peak e1 after 20 s " << peak_e1_after(r, 20.0) << " m, min clearance "
+                 << st.min_clearance);
+}
+
 TEST_CASE("safe law: no escape away from deadlocks (3.13)") {
   // Free space, and a static obstacle the reference passes beside (outside its safe disc): the
   // filter may act, but the path to the reference is never blocked, so no escape starts.

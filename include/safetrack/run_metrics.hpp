@@ -12,6 +12,7 @@
 //! the funnels on the true errors (e1, e2) and on the measured ones (e1_measured, e2_measured,
 //! equal to the true ones without a sensor), both against the flexible bounds.
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -61,6 +62,8 @@ struct RunMetricsOptions {
   X(double, mean_e1, NAN, "mean |e1| over t >= transient [m]")                                    \
   X(double, peak_e1, NAN, "max e1 over t >= transient [m]")                                       \
   X(double, lag_time, NAN, "(rows with e1 > lag_e1, filter inactive) * dt [s]")                   \
+  X(double, lag_unforced_time, NAN,                                                               \
+    "(rows with e1 > lag_e1 + the reference's depth in a safe disc, filter inactive) * dt [s]")  \
   X(double, final_e1, NAN, "e1 of the last row [m]")
 // clang-format on
 
@@ -104,6 +107,7 @@ struct MetricsRow {
   double t = 0.0;                    //!< [s]
   double x = 0.0, y = 0.0;           //!< true position [m]
   double e1 = 0.0, e2 = 0.0;         //!< true errors [m], [rad]
+  double phi_d = 0.0;                //!< true desired heading [rad]: p_d = p + e1 (cos, sin)(phi_d)
   double e1_lower = 0.0, e1_upper = 0.0;  //!< flexible e1 band, eq. (4) [m]
   double e2_lower = 0.0, e2_upper = 0.0;  //!< flexible e2 band, eq. (4) [rad]
   double e1_measured = 0.0, e2_measured = 0.0;  //!< the errors the controller saw
@@ -171,6 +175,19 @@ class RunMetricsAccumulator {
     if (std::isnan(out_.first_funnel_exit) && (a1 >= 1.0 || a2 >= 1.0)) out_.first_funnel_exit = t;
     if (a1m >= 1.0 || a2m >= 1.0) out_.funnel_exit_measured = true;
 
+    // The reference's depth inside the deepest safe disc, max_o (R_o + rho_o - |p_d - p_o|)
+    // (0 outside every disc): h >= 0 keeps the robot outside, so e1 >= depth is forced by
+    // safety (only needed for the lag rows below).
+    double depth = 0.0;
+    if (t >= o_.transient && r.e1 > o_.lag_e1) {
+      const double xd = r.x + r.e1 * std::cos(r.phi_d), yd = r.y + r.e1 * std::sin(r.phi_d);
+      for (std::size_t k = 0; k < obstacles_.size(); ++k) {
+        const Vec2 c = obstacles_[k].position_at(t);
+        const double dist = std::hypot(xd - c.x(), yd - c.y());
+        depth = std::max(depth, obstacles_[k].radius + obstacles_[k].margin - dist);
+      }
+    }
+
     const std::uint32_t s = r.status;
     if (s & status::filter_infeasible) {
       if (out_.infeasible_steps++ == 0) out_.first_infeasible = t;
@@ -194,6 +211,7 @@ class RunMetricsAccumulator {
       peak_ = detail::max_keep_nan(peak_, r.e1);
       ++n_after_;
       n_lag_ += (r.e1 > o_.lag_e1 && !active);
+      n_lag_unforced_ += (r.e1 > o_.lag_e1 + depth && !active);
     }
     last_e1_ = r.e1;
   }
@@ -220,6 +238,7 @@ class RunMetricsAccumulator {
       out.peak_e1 = peak_;
       const double dt = n > 1 ? t_second_ - t_first_ : 0.0;  // the rows' spacing
       out.lag_time = static_cast<double>(n_lag_) * dt;
+      out.lag_unforced_time = static_cast<double>(n_lag_unforced_) * dt;
     }
     if (n > 0) out.final_e1 = last_e1_;
     return out;
@@ -237,11 +256,11 @@ class RunMetricsAccumulator {
   bool wheels_ = false;
   double u_lim_ = kInf, w_lim_ = kInf, wheel_lim_ = kInf;
   double sum_e1_ = 0.0, t_first_ = 0.0, t_second_ = 0.0, last_e1_ = kNaN;
-  std::size_t n_ = 0, n_after_ = 0, n_lag_ = 0;
+  std::size_t n_ = 0, n_after_ = 0, n_lag_ = 0, n_lag_unforced_ = 0;
 };
 
 //! The metrics of `r` (recorded at every step: a SimulationResult, or any type with its
-//! columns t, x, y, e1, e2, e1_lower, e1_upper, e2_lower, e2_upper, e1_measured, e2_measured,
+//! columns t, x, y, e1, e2, phi_d, e1_lower, e1_upper, e2_lower, e2_upper, e1_measured, e2_measured,
 //! status, u, w) for the obstacles it was simulated with.
 template <class Record>
 RunMetrics run_metrics(const Record& r, const std::vector<Obstacle>& obstacles,
@@ -254,6 +273,7 @@ RunMetrics run_metrics(const Record& r, const std::vector<Obstacle>& obstacles,
     row.y = r.y[i];
     row.e1 = r.e1[i];
     row.e2 = r.e2[i];
+    row.phi_d = r.phi_d[i];
     row.e1_lower = r.e1_lower[i];
     row.e1_upper = r.e1_upper[i];
     row.e2_lower = r.e2_lower[i];

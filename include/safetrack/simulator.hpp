@@ -177,6 +177,7 @@ inline MetricsRow metrics_row(const Pose& p, const Diagnostics& d, const Trackin
   r.y = p.y;
   r.e1 = truth ? truth->e1 : d.err[0].e;
   r.e2 = truth ? truth->e2 : d.err[1].e;
+  r.phi_d = truth ? truth->phi_d : d.phi_d;
   r.e1_upper = d.err[0].ebar_r;
   r.e1_lower = -d.err[0].ebar_l;
   r.e2_upper = d.err[1].ebar_r;

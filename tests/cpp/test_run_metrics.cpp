@@ -25,6 +25,7 @@ SimulationResult record(std::size_t n) {
     r.y.push_back(0.0);
     r.e1.push_back(2.0);
     r.e2.push_back(0.0);
+    r.phi_d.push_back(0.0);  // the reference 2 m ahead in +x: p_d = (t + 2, 0)
     r.e1_measured.push_back(2.0);
     r.e2_measured.push_back(0.0);
     r.e1_lower.push_back(-1.0);
@@ -131,6 +132,34 @@ TEST_CASE("run metrics: funnel margins, exits, status counts, limits, wheels, tr
   CHECK(run_metrics(r, {}, o).first_limits == 2.0);
 }
 
+TEST_CASE("run metrics: the lag beyond what the obstacles force") {
+  // The robot at (t, 0), the reference at p_d = (t + 2, 0) (e1 = 2, phi_d = 0); a safe disc of
+  // radius 1.5 at (7, 0) holds the reference for t = 4, 5, 6 at depths 0.5, 1.5, 0.5.
+  SimulationResult r = record(10);
+  const std::vector<Obstacle> obs = {obstacle(7.0, 0.0, 0.5, 1.0)};
+  RunMetricsOptions o;
+  o.transient = 0.0;
+  o.lag_e1 = 1.0;
+  RunMetrics m = run_metrics(r, obs, o);
+  CHECK(m.lag_time == doctest::Approx(10.0));          // e1 = 2 > 1 on every row
+  CHECK(m.lag_unforced_time == doctest::Approx(9.0));  // t = 5: 2 <= 1 + 1.5 is forced
+  // The same through phi_d: the reference 2 m away in +y is never inside the disc.
+  for (double& a : r.phi_d) a = kPi / 2;
+  CHECK(run_metrics(r, obs, o).lag_unforced_time == doctest::Approx(10.0));
+  for (double& a : r.phi_d) a = 0.0;
+  // A moving disc (centre 7 - 0.5 t): p_d = (t + 2, 0) meets it at t = 10/3; rows 3, 4 inside
+  // at depths 1.5 - 0.5 = 1.0 and 1.5 - 1.0 = 0.5: only row 3 (2 <= 1 + 1.0) is forced.
+  const std::vector<Obstacle> mov = {obstacle(7.0, 0.0, 0.5, 1.0, Vec2(-0.5, 0.0))};
+  CHECK(run_metrics(r, mov, o).lag_unforced_time == doctest::Approx(9.0));
+  // Filter-active rows count in neither; the measure is 0 without lag.
+  r.status[2] = status::filter_active;
+  m = run_metrics(r, obs, o);
+  CHECK(m.lag_time == doctest::Approx(9.0));
+  CHECK(m.lag_unforced_time == doctest::Approx(8.0));
+  o.lag_e1 = 5.0;
+  CHECK(run_metrics(r, obs, o).lag_unforced_time == 0.0);
+}
+
 TEST_CASE("run metrics: NaN commands are limit violations and propagate to the maxima") {
   SimulationResult r = record(5);
   r.w[3] = kNaN;
@@ -173,6 +202,7 @@ void require_same(const RunMetrics& a, const RunMetrics& b) {
                       {a.w_abs_max, b.w_abs_max}, {a.wheel_speed_max, b.wheel_speed_max},
                       {a.first_limits, b.first_limits}, {a.mean_e1, b.mean_e1},
                       {a.peak_e1, b.peak_e1}, {a.lag_time, b.lag_time},
+                      {a.lag_unforced_time, b.lag_unforced_time},
                       {a.final_e1, b.final_e1}})
     REQUIRE(same(x, y));
   REQUIRE(a.funnel_exit_measured == b.funnel_exit_measured);

@@ -62,11 +62,21 @@ def reference(res: Any, obstacles: list[_core.Obstacle], *, u_max: float, w_max:
     out["first_limits"] = _first(t, over)
     e1 = np.asarray(res.e1)
     after = t >= TRANSIENT
-    out["mean_e1"] = out["peak_e1"] = out["lag_time"] = math.nan
+    out["mean_e1"] = out["peak_e1"] = out["lag_time"] = out["lag_unforced_time"] = math.nan
     if after.any():
         out["mean_e1"] = float(np.mean(np.abs(e1[after])))
         out["peak_e1"] = float(e1[after].max())
         out["lag_time"] = float(((e1[after] > lag_e1) & ~active[after]).sum() * (t[1] - t[0]))
+        # the reference p_d = p + e1 (cos, sin)(phi_d) and its depth in the deepest safe disc
+        phi_d = np.asarray(res.phi_d)
+        xd, yd = x + e1 * np.cos(phi_d), y + e1 * np.sin(phi_d)
+        depth = np.zeros_like(t)
+        for o in obstacles:
+            cx = o.position[0] + o.velocity[0] * t
+            cy = o.position[1] + o.velocity[1] * t
+            depth = np.maximum(depth, o.radius + o.margin - np.hypot(xd - cx, yd - cy))
+        unforced = (e1 > lag_e1 + depth) & ~active
+        out["lag_unforced_time"] = float(unforced[after].sum() * (t[1] - t[0]))
     out["final_e1"] = float(e1[-1])
     return out
 

@@ -377,7 +377,7 @@ class Controller {
       return_advance(dt);
     }
     if (params_.method == Method::safe && timed) {
-      advance_eta(dt, eta_step_one_exp);  // one exponential per side (3.17)
+      advance_eta(dt, eta_step_series);  // one exponential per side, a series for short steps (3.17)
     } else if (params_.method != Method::inflexible && timed) {
       advance_eta(dt, eta_step_exact);
     }
@@ -508,7 +508,9 @@ class Controller {
       const FlexibleBounds fb = flexible_bounds(s.inflexible, s.eta_r, s.eta_l);
       s.ebar_r = fb.ebar_r;
       s.ebar_l = fb.ebar_l;
-      s.transform = transform_error(s.e, s.ebar_r, s.ebar_l, P.q_max);
+      s.transform = P.method == Method::safe  // tan by its series (3.17, second pass)
+                        ? transform_error_series(s.e, s.ebar_r, s.ebar_l, P.q_max)
+                        : transform_error(s.e, s.ebar_r, s.ebar_l, P.q_max);
       if (s.transform.saturated) st |= status::bound_violation;
       if (flexible) {
         const AuxiliaryGains g = auxiliary_gains(s.e, s.ebar_r, s.ebar_l);
@@ -526,7 +528,7 @@ class Controller {
         const double nominal = i == 0 ? e1_target() : 0.0;
         const double q = S > 0.0 ? (2.0 * nominal - s.ebar_r + s.ebar_l) / S : 0.0;
         const bool clipped = !(std::abs(q) < kRefQ[i]);
-        s.zeta_ref = std::tan(0.5 * kPi * std::clamp(q, -kRefQ[i], kRefQ[i]));
+        s.zeta_ref = tan_half_pi(std::clamp(q, -kRefQ[i], kRefQ[i]));
         if (i == 0 && !clipped) {
           // d zeta(e_n; ebar_r, ebar_l) / dt, the partials of eq. (6) at e = e_n (section 5),
           // with eta' of (7) without sigma (the safe law is flexible: the rates just computed):
@@ -772,13 +774,9 @@ class Controller {
   //! not the measured one, a second sincos, of its heading.
   ErrorAngles safe_angles(const Pose& pose, const Pose& tracking, const TrackingErrors& te,
                           std::uint32_t st) noexcept {
-    cos_phi_ = std::cos(pose.phi);
-    sin_phi_ = std::sin(pose.phi);
+    sin_cos_series(pose.phi, sin_phi_, cos_phi_);  // (3.17, second pass: no libm call)
     double c = cos_phi_, s = sin_phi_;
-    if (tracking.phi != pose.phi) {
-      c = std::cos(tracking.phi);
-      s = std::sin(tracking.phi);
-    }
+    if (tracking.phi != pose.phi) sin_cos_series(tracking.phi, s, c);
     ErrorAngles a;
     if (st & status::e1_floor) {
       a.cos_phi_d = std::cos(te.phi_d);
@@ -800,12 +798,22 @@ class Controller {
     const double cphi = cos_phi_, sphi = sin_phi_;  // of pose.phi, from safe_angles()
     const MarginInputs mi = margin_inputs();
     const double hold = mi.hold, u_lim = mi.u_lim, eps_phi = mi.eps_phi;
+    // The margin inputs every slot shares: a new generation when they change (3.17, second pass)
+    const double shared[3] = {hold, u_lim, eps_phi};
+    if (std::memcmp(shared, margin_shared_, sizeof shared) != 0) {
+      std::memcpy(margin_shared_, shared, sizeof shared);
+      ++margin_gen_;
+    }
     for (std::size_t k = 0; k < obstacles.size; ++k) {
       const Obstacle& o = obstacles[k];
-      const double r = o.safe_radius();
-      const double beta = std::max(o.beta, P.beta_ratio * r * r);
-      const double eps_p = kNoiseSigmas * P.position_noise + hold * (u_lim + o.velocity.norm());
-      const RobustCbf& m = robust_memo_[k].get(beta, r, eps_p, eps_phi);
+      RobustMemo& memo = robust_memo_[k];
+      if (!memo.holds(o, margin_gen_)) {
+        const double r = o.safe_radius();
+        const double beta = std::max(o.beta, P.beta_ratio * r * r);
+        const double eps_p = kNoiseSigmas * P.position_noise + hold * (u_lim + o.velocity.norm());
+        memo.set(o, margin_gen_, robust_cbf(beta, r, eps_p, eps_phi));
+      }
+      const RobustCbf& m = memo.value;
       const double lam = hw_lambda_[k];
       JointCbfRow row;
       if (lam < 1.0) {  // a start outside the safe set: scaled weight, growing back
@@ -1376,22 +1384,38 @@ class Controller {
     }
   }
 
-  //! robust_cbf() of one obstacle slot, memoised on its four arguments (compared bit for bit, so
-  //! the result is the one a fresh call gives). They change only with the obstacle, the limits or
-  //! the hold interval, and the asin and divisions are the costliest part of a joint row.
+  //! robust_cbf() of one obstacle slot, memoised on what its arguments are made of: the
+  //! obstacle's radius, margin, beta and velocity, and the generation of the margin inputs all
+  //! slots share (hold, u_lim, eps_phi; joint_rows starts a new one when one of them changes;
+  //! the parameters are fixed). They change only with the obstacle, the limits or the hold
+  //! interval, and the asin and divisions are the costliest part of a joint row. The fields are
+  //! compared with == (3.17, second pass: no key to assemble), beta bit for bit: the obstacle is
+  //! valid (finite, R > 0), and the one pair of different doubles that compare equal, -0 and +0,
+  //! gives the same arguments through R + rho and |v| (not through max(beta, .)), so the result
+  //! is the one a fresh call gives.
   struct RobustMemo {
-    double arg[4] = {kNaN, kNaN, kNaN, kNaN};  //!< beta, r, eps_p, eps_phi (NaN: empty)
+    double radius = kNaN, margin = kNaN, beta = kNaN, vx = kNaN, vy = kNaN;  //!< NaN: empty
+    std::uint64_t gen = 0;  //!< margin_gen_ of the value (0: none)
     RobustCbf value;
-    const RobustCbf& get(double beta, double r, double eps_p, double eps_phi) noexcept {
-      const double now[4] = {beta, r, eps_p, eps_phi};
-      if (std::memcmp(now, arg, sizeof now) != 0) {
-        std::memcpy(arg, now, sizeof now);
-        value = robust_cbf(beta, r, eps_p, eps_phi);
-      }
-      return value;
+    bool holds(const Obstacle& o, std::uint64_t g) const noexcept {
+      return gen == g && o.radius == radius && o.margin == margin &&
+             std::memcmp(&o.beta, &beta, sizeof beta) == 0 && o.velocity.x() == vx &&
+             o.velocity.y() == vy;
+    }
+    void set(const Obstacle& o, std::uint64_t g, const RobustCbf& v) noexcept {
+      radius = o.radius;
+      margin = o.margin;
+      beta = o.beta;
+      vx = o.velocity.x();
+      vy = o.velocity.y();
+      gen = g;
+      value = v;
     }
   };
   static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  //! Safe law: the margin inputs of the last joint_rows (NaN: none) and their generation.
+  double margin_shared_[3] = {kNaN, kNaN, kNaN};
+  std::uint64_t margin_gen_ = 0;
 
   ControllerParams params_;
   AngularSpeedFilter filter_;

@@ -321,17 +321,23 @@ TEST_CASE("auxiliary system: eta_step_exact's shortcuts give the general formula
   CHECK(fails == 0);
 }
 
-TEST_CASE("auxiliary system: eta_step_one_exp stays within 1e-15 of eta_step_exact and in its range") {
-  // The safe law's advance (docs/safe_law.md 3.17) takes keep = 1 - gain: the same convex
-  // combination of eta and tau / kappa as eta_step_exact up to rounding, never negative, never NaN.
-  auto g = st_test::rng(107);
+namespace {
+
+// A replacement `step` of eta_step_exact (the safe law's eta update, 3.17) against it on 10^5
+// random steps of eq. (7) (seeded `seed`; with `short_half`, half of them short enough for the
+// series, c kappa dt <= kSeriesMaxX): within 1e-15 of it, never negative or NaN, between eta and
+// tau / kappa; and the edge cases (no step, an infinite or NaN gain, a long step).
+template <class Step>
+void check_eta_step_against_exact(Step step, std::uint64_t seed, bool short_half) {
+  auto g = st_test::rng(seed);
   const std::size_t n = st_test::scaled(1, 100000);
   int fails = 0;
   for (std::size_t i = 0; i < n; ++i) {
+    std::array<double, 5> x = draw_eta_step(g, 0.3, 0.3);
+    if (short_half && coin(g) && x[1] < kInf) x[4] = uniform(g, 0.0, 1.0) * kSeriesMaxX / (x[1] * x[2]);
     // (plain variables, not a structured binding: C++17 lets no lambda capture one)
-    const std::array<double, 5> x = draw_eta_step(g, 0.3, 0.3);
     const double eta = x[0], c = x[1], kappa = x[2], tau = x[3], dt = x[4];
-    const double a = eta_step_one_exp(eta, c, kappa, tau, dt), b = eta_step_exact(eta, c, kappa, tau, dt);
+    const double a = step(eta, c, kappa, tau, dt), b = eta_step_exact(eta, c, kappa, tau, dt);
     const double target = tau / kappa;
     const double scale = std::max(eta, target);
     ST_LOOP_CHECK(fails, std::isfinite(a) && a >= 0.0, "eta " << eta << " tau " << tau << ": " << a);
@@ -340,11 +346,19 @@ TEST_CASE("auxiliary system: eta_step_one_exp stays within 1e-15 of eta_step_exa
     ST_LOOP_CHECK(fails, a >= std::min(eta, target) * (1 - 1e-15) && a <= scale * (1 + 1e-15), "range " << a);
   }
   CHECK(fails == 0);
-  CHECK(eta_step_one_exp(2.0, 1.0, 0.5, 1.0, 0.0) == 2.0);
-  CHECK(eta_step_one_exp(2.0, kInf, 0.5, 1.0, 1e-3) == 2.0);
-  CHECK(eta_step_one_exp(0.0, 1.0, 0.5, 0.0, 1e-3) == 0.0);
-  CHECK(eta_step_one_exp(7.0, 1.0, 0.5, 0.0, 1e9) == 0.0);
-  CHECK(eta_step_one_exp(1.0, std::nan(""), 0.5, 1.0, 1e-3) == 2.0);  // NaN gain: the equilibrium
+  CHECK(step(2.0, 1.0, 0.5, 1.0, 0.0) == 2.0);
+  CHECK(step(2.0, kInf, 0.5, 1.0, 1e-3) == 2.0);
+  CHECK(step(0.0, 1.0, 0.5, 0.0, 1e-3) == 0.0);
+  CHECK(step(7.0, 1.0, 0.5, 0.0, 1e9) == 0.0);
+  CHECK(step(1.0, std::nan(""), 0.5, 1.0, 1e-3) == 2.0);  // NaN gain: the equilibrium
+}
+
+}  // namespace
+
+TEST_CASE("auxiliary system: eta_step_one_exp stays within 1e-15 of eta_step_exact and in its range") {
+  // The safe law's advance (docs/safe_law.md 3.17) takes keep = 1 - gain: the same convex
+  // combination of eta and tau / kappa as eta_step_exact up to rounding, never negative, never NaN.
+  check_eta_step_against_exact(eta_step_one_exp, 107, false);
 }
 
 TEST_CASE("tracking errors: the sqrt form is within an ulp or two of hypot's, phi_d of atan2's") {
@@ -391,28 +405,7 @@ TEST_CASE("series math: e^-x and 1 - e^-x by their series are within 2 ulp of st
 }
 
 TEST_CASE("series math: eta_step_series stays within 1e-15 of eta_step_exact and in its range") {
-  auto g = st_test::rng(110);
-  const std::size_t n = st_test::scaled(1, 100000);
-  int fails = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    std::array<double, 5> x = draw_eta_step(g, 0.3, 0.3);
-    // half of the draws with a short step (x = c kappa dt <= kSeriesMaxX: the series)
-    if (coin(g) && x[1] < kInf) x[4] = uniform(g, 0.0, 1.0) * kSeriesMaxX / (x[1] * x[2]);
-    const double eta = x[0], c = x[1], kappa = x[2], tau = x[3], dt = x[4];
-    const double a = eta_step_series(eta, c, kappa, tau, dt), b = eta_step_exact(eta, c, kappa, tau, dt);
-    const double target = tau / kappa;
-    const double scale = std::max(eta, target);
-    ST_LOOP_CHECK(fails, std::isfinite(a) && a >= 0.0, "eta " << eta << " tau " << tau << ": " << a);
-    ST_LOOP_CHECK(fails, std::abs(a - b) <= 1e-15 * scale,
-                  "eta " << eta << " c " << c << " tau " << tau << " dt " << dt << ": " << a << " vs " << b);
-    ST_LOOP_CHECK(fails, a >= std::min(eta, target) * (1 - 1e-15) && a <= scale * (1 + 1e-15), "range " << a);
-  }
-  CHECK(fails == 0);
-  CHECK(eta_step_series(2.0, 1.0, 0.5, 1.0, 0.0) == 2.0);
-  CHECK(eta_step_series(2.0, kInf, 0.5, 1.0, 1e-3) == 2.0);
-  CHECK(eta_step_series(0.0, 1.0, 0.5, 0.0, 1e-3) == 0.0);
-  CHECK(eta_step_series(7.0, 1.0, 0.5, 0.0, 1e9) == 0.0);
-  CHECK(eta_step_series(1.0, std::nan(""), 0.5, 1.0, 1e-3) == 2.0);  // NaN gain: the equilibrium
+  check_eta_step_against_exact(eta_step_series, 110, true);
 }
 
 TEST_CASE("series math: tan_half_pi(q) is within 3 ulp of std::tan(0.5 kPi q), also near the poles") {

@@ -7,7 +7,10 @@
 //  * Google Benchmark (mean over many iterations, repetitions give median/stddev);
 //  * a percentile harness: each step timed on its own with steady_clock along a closed-loop run
 //    of the paper's reference (plant integrated between timed calls, untimed), minus the median
-//    cost of an empty timed region, reporting median, p99 and max in microseconds.
+//    cost of an empty timed region, reporting median, p99 and max in microseconds. The timed
+//    region is Controller::step alone: the reference's sample (the caller's trajectory, here the
+//    sinusoid's sin and cos) is taken before it. A second pass times the sample and the step
+//    together (the last column; what this harness timed before 2026-12-22).
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -234,26 +237,43 @@ void percentile_report(std::size_t samples) {
   const double overhead = percentile(empty, 0.5);
   std::printf("\nPer-call step() latency, %zu timed calls each along a closed-loop run\n", samples);
   std::printf("(steady_clock, median empty-region cost %.3f us subtracted)\n", overhead);
-  std::printf("%8s %10s %12s %12s %12s\n", "preset", "obstacles", "median_us", "p99_us", "max_us");
+  std::printf("%8s %10s %12s %12s %12s %18s\n", "preset", "obstacles", "median_us", "p99_us",
+              "max_us", "with_sample_med_us");
   for (std::size_t preset = 0; preset < 3; ++preset)
   for (std::size_t n : {1, 3, 10, 100}) {
-    Loop loop(n, preset);
-    std::vector<double> us(samples);
-    for (std::size_t i = 0; i < 2000; ++i) loop.plant(loop.step());  // warm-up
-    for (auto& x : us) {
-      loop.move();
-      const auto a = Clock::now();
-      const Command c = loop.step();
-      benchmark::DoNotOptimize(c);
-      const auto b = Clock::now();
-      x = std::max(0.0, std::chrono::duration<double, std::micro>(b - a).count() - overhead);
-      loop.plant(c);
+    // pass 0: Controller::step alone; pass 1: the reference's sample and the step
+    double stats[2][3] = {};
+    for (int pass = 0; pass < 2; ++pass) {
+      Loop loop(n, preset);
+      std::vector<double> us(samples);
+      for (std::size_t i = 0; i < 2000; ++i) loop.plant(loop.step());  // warm-up
+      for (auto& x : us) {
+        loop.move();
+        Clock::time_point a, b;
+        Command c;
+        if (pass == 0) {
+          const ReferenceSample rs = loop.ref.sample(loop.t);
+          benchmark::DoNotOptimize(rs);
+          a = Clock::now();
+          c = loop.ctrl.step(loop.t, loop.pose, rs, loop.now, loop.dt);
+          benchmark::DoNotOptimize(c);
+          b = Clock::now();
+        } else {
+          a = Clock::now();
+          c = loop.step();
+          benchmark::DoNotOptimize(c);
+          b = Clock::now();
+        }
+        x = std::max(0.0, std::chrono::duration<double, std::micro>(b - a).count() - overhead);
+        loop.plant(c);
+      }
+      std::vector<double> copy = us;
+      stats[pass][0] = percentile(copy, 0.5);
+      stats[pass][1] = percentile(copy, 0.99);
+      stats[pass][2] = *std::max_element(us.begin(), us.end());
     }
-    std::vector<double> copy = us;
-    const double med = percentile(copy, 0.5);
-    const double p99 = percentile(copy, 0.99);
-    const double mx = *std::max_element(us.begin(), us.end());
-    std::printf("%8s %10zu %12.3f %12.3f %12.3f\n", kPresetNames[preset], n, med, p99, mx);
+    std::printf("%8s %10zu %12.3f %12.3f %12.3f %18.3f\n", kPresetNames[preset], n, stats[0][0],
+                stats[0][1], stats[0][2], stats[1][0]);
   }
 }
 

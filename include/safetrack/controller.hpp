@@ -323,12 +323,13 @@ class Controller {
     const ErrorAngles ang = params_.method == Method::safe
                                 ? safe_angles(pose, d.tracking_pose, te, st)
                                 : ErrorAngles(te.phi_d, te.e2);
+    // Safe law: the CBF rows first, so that tau reuses their distances (3.17, third pass)
+    if (params_.method == Method::safe) joint_rows(pose, obstacles);  // asymmetric rows in (u, w)
     obstacle_input(pose, obstacles);                          // tau of (7)
     funnels(te, t - t0_, st);                                 // (3), (4), (6), eta' of (7)
     surge_law(te, ang, ref, st);                              // u* of (8), |u| <= u_max
     heading_law(te, ang, ref, st);                            // w* of (8)
     if (params_.method == Method::safe) {
-      joint_rows(pose, obstacles);                            // asymmetric CBF rows in (u, w)
       if (!std::isfinite(d.w_star) || !std::isfinite(d.u))
         return fail_before_filter(st | status::numerical_failure);
       escape_target(pose, ref, obstacles);                    // (u*, w*) or the escape (3.13)
@@ -469,16 +470,21 @@ class Controller {
   }
 
   //! The obstacle-proximity input tau of eq. (7), per obstacle and combined (sum or max); zero
-  //! for the inflexible method.
+  //! for the inflexible method. The safe law reads the distances joint_rows() stored this step.
   void obstacle_input(const Pose& pose, Span<Obstacle> obstacles) noexcept {
     Diagnostics& d = diag_;
     const ControllerParams& P = params_;
     double tau = 0.0;
     for (std::size_t k = 0; k < obstacles.size; ++k) {
       const Obstacle& o = obstacles[k];
-      const double dx = o.position.x() - pose.x, dy = o.position.y() - pose.y;
-      const double dist = std::sqrt(dx * dx + dy * dy);
-      d.distance[k] = dist;
+      double dist;
+      if (P.method == Method::safe) {  // |p - p_o| of joint_rows, the same expression
+        dist = d.distance[k];
+      } else {
+        const double dx = o.position.x() - pose.x, dy = o.position.y() - pose.y;
+        dist = std::sqrt(dx * dx + dy * dy);
+        d.distance[k] = dist;
+      }
       const double tk = proximity_tau(dist, o.radius, P.iota, P.tau_max);
       d.tau_o[k] = tk;
       tau = (P.tau_combination == TauCombination::sum) ? tau + tk : std::max(tau, tk);
@@ -830,6 +836,7 @@ class Controller {
         hw_rate_[k] = 0.0;
       }
       d.h[k] = row.h;
+      d.distance[k] = row.distance;  // read by obstacle_input()
       ju_[k] = row.a_u;
       jw_[k] = row.a_w;
       jb_[k] = row.b;

@@ -266,6 +266,7 @@ class Controller {
     std::fill(hw_rate_.begin(), hw_rate_.end(), 0.0);
     hw_pending_ = safe;
     esc_k_ = -1;
+    esc_applied_ = false;
     esc_stall_ = 0.0;
     esc_candidate_ = -1;
     esc_clear_ = false;
@@ -337,6 +338,7 @@ class Controller {
       absorber(te, ang, ref, st);                             // sigma of the auxiliary system
       escape_observe(te, ang, pose, ref, obstacles, st);      // deadlock detection (3.13)
       return_observe(pose, ref, obstacles, st);               // room for the fast return (3.18)
+      if (esc_applied_) st |= status::escape;
     } else {
       cbf_rows(pose, obstacles);                              // (9)-(10)
       if (!std::isfinite(d.w_star) || !std::isfinite(d.u))
@@ -1085,6 +1087,7 @@ class Controller {
     const ControllerParams& P = params_;
     target_u_ = d.u_star;
     target_w_ = d.w_star;
+    esc_applied_ = false;
     esc_dir_next_ = esc_dir_;
     esc_next_k_ = esc_k_;
     esc_block_k_ = -1;
@@ -1155,6 +1158,7 @@ class Controller {
     if (std::isfinite(u) && std::isfinite(w)) {
       target_u_ = u;
       target_w_ = w;
+      esc_applied_ = true;  // status::escape
     }
   }
 
@@ -1449,6 +1453,7 @@ class Controller {
   //! Safe law: cos and sin of the heading of this step, from safe_angles() (3.17).
   double cos_phi_ = 1.0, sin_phi_ = 0.0;
   int esc_k_ = -1;
+  bool esc_applied_ = false;  //!< this step's filter target is the escape's (status::escape)
   double esc_dir_ = 1.0, esc_dir_next_ = 1.0;
   double esc_stall_ = 0.0;
   int esc_candidate_ = -1;

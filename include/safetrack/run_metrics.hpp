@@ -64,6 +64,8 @@ struct RunMetricsOptions {
   X(double, lag_time, NAN, "(rows with e1 > lag_e1, filter inactive) * dt [s]")                   \
   X(double, lag_unforced_time, NAN,                                                               \
     "(rows with e1 > lag_e1 + the reference's depth in a safe disc, filter inactive) * dt [s]")  \
+  X(double, lag_nominal_time, NAN,                                                                \
+    "(rows with e1 > lag_e1, neither filter_active nor escape: the nominal command) * dt [s]")   \
   X(double, final_e1, NAN, "e1 of the last row [m]")
 // clang-format on
 
@@ -212,6 +214,7 @@ class RunMetricsAccumulator {
       ++n_after_;
       n_lag_ += (r.e1 > o_.lag_e1 && !active);
       n_lag_unforced_ += (r.e1 > o_.lag_e1 + depth && !active);
+      n_lag_nominal_ += (r.e1 > o_.lag_e1 && (s & (status::filter_active | status::escape)) == 0);
     }
     last_e1_ = r.e1;
   }
@@ -239,6 +242,7 @@ class RunMetricsAccumulator {
       const double dt = n > 1 ? t_second_ - t_first_ : 0.0;  // the rows' spacing
       out.lag_time = static_cast<double>(n_lag_) * dt;
       out.lag_unforced_time = static_cast<double>(n_lag_unforced_) * dt;
+      out.lag_nominal_time = static_cast<double>(n_lag_nominal_) * dt;
     }
     if (n > 0) out.final_e1 = last_e1_;
     return out;
@@ -256,7 +260,8 @@ class RunMetricsAccumulator {
   bool wheels_ = false;
   double u_lim_ = kInf, w_lim_ = kInf, wheel_lim_ = kInf;
   double sum_e1_ = 0.0, t_first_ = 0.0, t_second_ = 0.0, last_e1_ = kNaN;
-  std::size_t n_ = 0, n_after_ = 0, n_lag_ = 0, n_lag_unforced_ = 0;
+  std::size_t n_ = 0, n_after_ = 0, n_lag_ = 0, n_lag_unforced_ = 0,
+              n_lag_nominal_ = 0;
 };
 
 //! The metrics of `r` (recorded at every step: a SimulationResult, or any type with its

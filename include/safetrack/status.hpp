@@ -34,7 +34,10 @@ namespace status {
   X(w_saturated, 8, "The box |w| <= w_max cut the filtered w.")                                  \
   X(filter_active, 9, "The CBF changed w* (some constraint is binding).")                        \
   X(numerical_failure, 10,                                                                       \
-    "A computed value was not finite (should not happen for valid input): zero command.")
+    "A computed value was not finite (should not happen for valid input): zero command.")       \
+  X(escape, 11,                                                                                  \
+    "Safe law: a deadlock escape (docs/safe_law.md 3.13, 3.14) set the filter's target instead " \
+    "of (u*, w*): the robot circulates a safe circle, off its nominal path, on purpose.")
 // clang-format on
 
 inline constexpr std::uint32_t ok = 0;

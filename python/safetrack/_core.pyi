@@ -90,12 +90,13 @@ class status:
     Status bits returned with every Command (status.hpp); several may be set at once. safetrack.Status is the same set as an enum.IntFlag. bits: name -> value of every single bit; groups: the multi-bit groups (zero_command, guarantee_lost, all_bits); docs: name -> meaning.
     """
 
-    all_bits: typing.ClassVar[int]  # = 2047
+    all_bits: typing.ClassVar[int]  # = 4095
     bits: typing.ClassVar[dict[str, int]]
     bound_violation: typing.ClassVar[int]  # = 32
     docs: typing.ClassVar[dict[str, str]]
     e1_floor: typing.ClassVar[int]  # = 8
     e2_singular: typing.ClassVar[int]  # = 16
+    escape: typing.ClassVar[int]  # = 2048
     filter_active: typing.ClassVar[int]  # = 512
     filter_infeasible: typing.ClassVar[int]  # = 64
     groups: typing.ClassVar[dict[str, int]]

@@ -264,6 +264,8 @@ TEST_CASE("robustness: random and extreme inputs never give a non-finite command
     ST_LOOP_CHECK(fails, std::isfinite(cmd.u) && std::isfinite(cmd.w), ctx());
     ST_LOOP_CHECK(fails, cmd.status == d.status, ctx());
     ST_LOOP_CHECK(fails, (cmd.status & ~status::all_bits) == 0u, ctx());
+    if (P.method != Method::safe)  // the deadlock escape is the safe law's
+      ST_LOOP_CHECK(fails, (cmd.status & status::escape) == 0u, ctx());
     ST_LOOP_CHECK(fails, std::abs(cmd.u) <= P.u_max && std::abs(cmd.w) <= P.w_max, ctx());
     if (cmd.status & status::zero_command) {
       ++zero_cmds;

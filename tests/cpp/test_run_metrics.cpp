@@ -160,6 +160,26 @@ TEST_CASE("run metrics: the lag beyond what the obstacles force") {
   CHECK(run_metrics(r, obs, o).lag_unforced_time == 0.0);
 }
 
+TEST_CASE("run metrics: the lag under the nominal command (neither the filter nor an escape)") {
+  SimulationResult r = record(10);  // e1 = 2 on every row
+  RunMetricsOptions o;
+  o.transient = 0.0;
+  o.lag_e1 = 1.0;
+  CHECK(run_metrics(r, {}, o).lag_nominal_time == doctest::Approx(10.0));
+  r.status[2] = status::filter_active;
+  r.status[5] = status::escape;
+  r.status[6] = status::escape | status::u_saturated;
+  r.status[7] = status::u_saturated;  // other bits do not take a row out
+  const RunMetrics m = run_metrics(r, {}, o);
+  CHECK(m.lag_time == doctest::Approx(9.0));  // the escape rows still count here
+  CHECK(m.lag_unforced_time == doctest::Approx(9.0));
+  CHECK(m.lag_nominal_time == doctest::Approx(7.0));
+  o.transient = 6.0;  // rows t >= 6 only: 6 (escape) out, 7, 8, 9 in
+  CHECK(run_metrics(r, {}, o).lag_nominal_time == doctest::Approx(3.0));
+  o.lag_e1 = 2.0;  // e1 = 2 is not above it
+  CHECK(run_metrics(r, {}, o).lag_nominal_time == 0.0);
+}
+
 TEST_CASE("run metrics: NaN commands are limit violations and propagate to the maxima") {
   SimulationResult r = record(5);
   r.w[3] = kNaN;
@@ -203,6 +223,7 @@ void require_same(const RunMetrics& a, const RunMetrics& b) {
                       {a.first_limits, b.first_limits}, {a.mean_e1, b.mean_e1},
                       {a.peak_e1, b.peak_e1}, {a.lag_time, b.lag_time},
                       {a.lag_unforced_time, b.lag_unforced_time},
+                      {a.lag_nominal_time, b.lag_nominal_time},
                       {a.final_e1, b.final_e1}})
     REQUIRE(same(x, y));
   REQUIRE(a.funnel_exit_measured == b.funnel_exit_measured);

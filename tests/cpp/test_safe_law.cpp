@@ -856,6 +856,9 @@ double peak_e1_after(const SimulationResult& r, double t_from) {
 struct EscapeTrace {
   std::uint64_t escapes = 0, handovers = 0;
   std::size_t escape_steps = 0, steps = 0;
+  std::size_t escaping_before = 0;  // steps that began with an escape on
+  std::size_t bit_steps = 0;        // steps whose command carries status::escape
+  std::size_t bit_without = 0;      // ... although no escape was on at the step's start
   int last_obstacle = -2;
 };
 EscapeTrace trace_escape(const ControllerParams& P, const Trajectory& ref, const std::vector<Obstacle>& obs,
@@ -871,7 +874,12 @@ EscapeTrace trace_escape(const ControllerParams& P, const Trajectory& ref, const
   for (std::size_t k = 0; k < steps; ++k) {
     const double t = static_cast<double>(k) * dt;
     for (std::size_t j = 0; j < now.size(); ++j) now[j].position = obs[j].position_at(t);
+    const bool before = c.escape_obstacle() >= 0;
     const Command cmd = c.step(t, pose, ref.sample(t), now, dt);
+    const bool bit = (cmd.status & status::escape) != 0;
+    tr.escaping_before += before;
+    tr.bit_steps += bit;
+    tr.bit_without += bit && !before;
     tr.escape_steps += c.escape_obstacle() >= 0;
     ++tr.steps;
     pose = integrate_exact(pose, cmd.u, cmd.w, dt);
@@ -941,6 +949,11 @@ TEST_CASE("safe law: a robot parked on a safe circle escapes along it and tracks
     CHECK(tr.escapes >= 1);                 // the escape did the work ...
     CHECK(tr.escape_steps < tr.steps / 4);  // ... for a short part of the run
     CHECK(tr.last_obstacle == -1);          // and ended
+    // status::escape marks the steps the escape steered: only with an escape on, and (but for
+    // an escape's degenerate geometry, where the target stays (u*, w*)) all of them
+    CHECK(tr.bit_without == 0);
+    CHECK(tr.bit_steps > 0);
+    CHECK(static_cast<double>(tr.bit_steps) >= 0.99 * static_cast<double>(tr.escaping_before));
     MESSAGE(L.name << ": " << tr.escapes << " escapes, " << tr.escape_steps * 0.001
                    << " s escaping, final e1 " << r.e1.back() << " m, min clearance " << st.min_clearance);
   }
@@ -1036,7 +1049,9 @@ TEST_CASE("safe law: no escape away from deadlocks (3.13)") {
   const Line ref{Vec2(0, 0), Vec2(0.5, 0)};
   CHECK(trace_escape(P, ref, {}, Pose{-8, 3, 2.0}, 0.002, 60.0).escapes == 0);
   const std::vector<Obstacle> beside = {make_obstacle(Vec2(20, 7.0), Vec2::Zero(), 1.5, 2.5)};
-  CHECK(trace_escape(P, ref, beside, Pose{-8, 3, 2.0}, 0.002, 90.0).escapes == 0);
+  const EscapeTrace tr = trace_escape(P, ref, beside, Pose{-8, 3, 2.0}, 0.002, 90.0);
+  CHECK(tr.escapes == 0);
+  CHECK(tr.bit_steps == 0);  // status::escape only while an escape steers
 }
 
 namespace {

@@ -46,6 +46,7 @@ def test_status_constants_match_header() -> None:
         "w_saturated": 1 << 8,
         "filter_active": 1 << 9,
         "numerical_failure": 1 << 10,
+        "escape": 1 << 11,
     }
     for name, value in expected.items():
         assert getattr(s, name) == value

@@ -272,7 +272,9 @@ def test_engines_and_worker_counts_give_identical_runs(family_files: list[str],
     e = summary["families"]["cistarts"]
     assert set(e) == {"n", "completed", "unsafe", "collision", "funnel_exit", "limits",
                       "clearance_median", "clearance_worst", "mean_e1_median",
-                      "lag_per_obstacle_median"}
+                      "lag_per_obstacle_median", "lag_over_target", "lag_nominal_over_target"}
+    over = int((a.loc[a["family"] == "cistarts", "lag_per_obstacle"].fillna(0.0) > 3.0).sum())
+    assert e["lag_over_target"] == wilson(over, 5)
     k = int(a.loc[a["family"] == "cistarts", "completed"].sum())
     assert e["n"] == 5 and e["completed"] == wilson(k, 5)
     md = (tmp_path / "local1" / "SUMMARY.md").read_text()

@@ -63,6 +63,9 @@ def reference(res: Any, obstacles: list[_core.Obstacle], *, u_max: float, w_max:
     e1 = np.asarray(res.e1)
     after = t >= TRANSIENT
     out["mean_e1"] = out["peak_e1"] = out["lag_time"] = out["lag_unforced_time"] = math.nan
+    out["lag_nominal_time"] = math.nan
+    # the nominal command: neither the filter nor the safe law's deadlock escape changed it
+    nominal = (status & int(_core.status.filter_active | _core.status.escape)) == 0
     if after.any():
         out["mean_e1"] = float(np.mean(np.abs(e1[after])))
         out["peak_e1"] = float(e1[after].max())
@@ -77,21 +80,28 @@ def reference(res: Any, obstacles: list[_core.Obstacle], *, u_max: float, w_max:
             depth = np.maximum(depth, o.radius + o.margin - np.hypot(xd - cx, yd - cy))
         unforced = (e1 > lag_e1 + depth) & ~active
         out["lag_unforced_time"] = float(unforced[after].sum() * (t[1] - t[0]))
+        out["lag_nominal_time"] = float(((e1 > lag_e1) & nominal)[after].sum() * (t[1] - t[0]))
     out["final_e1"] = float(e1[-1])
     return out
 
 
-CASES = [("static", 0), ("static", 3), ("moving", 1), ("moving", 4), ("sensing", 0),
-         ("sensing", 5), ("experiment", 2)]
+# (family, run index, seed, preset); static/3/00029 with safe escapes a deadlock (3.13,
+# tests/cpp/test_safe_law.cpp), so its rows carry status::escape.
+CASES = [("static", 0, 11, "robust"), ("static", 3, 11, "robust"), ("moving", 1, 11, "robust"),
+         ("moving", 4, 11, "robust"), ("sensing", 0, 11, "robust"), ("sensing", 5, 11, "robust"),
+         ("experiment", 2, 11, "robust"), ("static", 29, 3, "safe")]
 
 
-@pytest.mark.parametrize(("family", "index"), CASES)
-def test_kernel_matches_the_numpy_definitions(family: str, index: int) -> None:
+@pytest.mark.parametrize(("family", "index", "seed", "preset"), CASES)
+def test_kernel_matches_the_numpy_definitions(family: str, index: int, seed: int,
+                                              preset: str) -> None:
     fams = load_families(family)
     fam = fams[index % len(fams)]
-    spec, res, refusal = simulate_task(RunTask(fam, 11, index, "robust"))
+    spec, res, refusal = simulate_task(RunTask(fam, seed, index, preset))
     assert res is not None, refusal
-    params = preset_params(spec.scale, "robust")
+    if preset == "safe":
+        assert (np.asarray(res.status) & int(_core.status.escape)).any()
+    params = preset_params(spec.scale, preset)
     obstacles = [o.to_core() for o in spec.obstacles]
     wheel = None
     kw: dict[str, float] = {}
@@ -167,7 +177,7 @@ def _same_value(a: object, b: object) -> bool:
     return a == b
 
 
-@pytest.mark.parametrize(("family", "index"), CASES)
+@pytest.mark.parametrize(("family", "index"), [c[:2] for c in CASES if c[3] == "robust"])
 @pytest.mark.parametrize("preset", ["robust", "safe"])
 def test_metrics_reduced_during_the_run_equal_the_recorded_runs(family: str, index: int,
                                                                 preset: str) -> None:

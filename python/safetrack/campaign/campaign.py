@@ -6,7 +6,9 @@
   sorted by preset and id; rows of other presets already in the file are kept;
 - ``summary.json``: ``{"preset": P, "families": {LABEL: {"n", "completed", "unsafe",
   "collision", "funnel_exit", "limits" (each {"rate", "lo", "hi"}, Wilson 95 %),
-  "clearance_median", "clearance_worst", "mean_e1_median", "lag_per_obstacle_median"}}}``;
+  "clearance_median", "clearance_worst", "mean_e1_median", "lag_per_obstacle_median",
+  "lag_over_target", "lag_nominal_over_target" (runs whose lag, or nominal-command lag, per
+  obstacle exceeds LAG_TARGET = 3 s; Wilson 95 %)}}}``;
 - ``SUMMARY.md``: the same tables, failure kinds, the worst runs and the command rerunning each;
 - ``REPORT.md``: every preset in runs.parquet side by side on the same layouts;
 - ``clearance.png``, ``failures.png``, ``tracking.png``, ``worst_runs.png``.
@@ -50,6 +52,9 @@ from .runner import (
 
 RATE_KEYS: tuple[str, ...] = ("completed", "unsafe", "collision", "funnel_exit", "limits")
 N_WORST = 6
+#: The safe-law issue's lag target: e1 > 1 m (0.1 m) with the filter inactive at most this long
+#: per obstacle [s]; summary.json gives the share of runs above it.
+LAG_TARGET = 3.0
 _SAVE_EVERY_S = 15.0
 
 
@@ -309,6 +314,9 @@ def summarize(df: Any, preset: str, order: Sequence[str]) -> dict[str, Any]:
         entry["clearance_worst"] = _min(g["clearance_min"])
         entry["mean_e1_median"] = _median(g["mean_e1"])
         entry["lag_per_obstacle_median"] = _median(g["lag_per_obstacle"])
+        for key, col in (("lag_over_target", "lag_per_obstacle"),
+                         ("lag_nominal_over_target", "lag_nominal_per_obstacle")):
+            entry[key] = wilson(int((g[col].fillna(0.0) > LAG_TARGET).sum()), n)
         fams[label] = entry
     return {"preset": preset, "families": fams}
 
@@ -357,18 +365,22 @@ def summary_markdown(df: Any, summary: dict[str, Any], order: Sequence[str],
         f"Families: {', '.join(order)}; {cfg.runs} runs each, seed {cfg.seed}. Rates with "
         "Wilson 95 % intervals; definitions in docs/campaigns.md. Clearance = distance to the "
         "obstacle centre - (R_o + rho_o) on the true pose [m]; mean e1 after 20 s [m]; lag = "
-        "time with e1 > 1 m (0.1 m at lab scale) while the filter is inactive, per obstacle [s].",
+        "time with e1 > 1 m (0.1 m at lab scale) while the filter is inactive, per obstacle [s]; "
+        f"lag > {LAG_TARGET:g} s: runs above it, and (nominal) counting only steps whose command "
+        "neither the filter nor a deadlock escape changed.",
         "",
         "| family | n | completed | unsafe | collision | funnel exit | limits | "
-        "clearance median / worst | mean e1 median | lag per obstacle median |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "clearance median / worst | mean e1 median | lag per obstacle median | "
+        f"lag > {LAG_TARGET:g} s | lag > {LAG_TARGET:g} s (nominal) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for label in order:
         e = summary["families"][label]
         lines.append(
             f"| {label} | {e['n']} | " + " | ".join(_pct(e[k]) for k in RATE_KEYS)
             + f" | {_num(e['clearance_median'])} / {_num(e['clearance_worst'])} | "
-            f"{_num(e['mean_e1_median'])} | {_num(e['lag_per_obstacle_median'], '.1f')} |")
+            f"{_num(e['mean_e1_median'])} | {_num(e['lag_per_obstacle_median'], '.1f')} | "
+            f"{_pct(e['lag_over_target'])} | {_pct(e['lag_nominal_over_target'])} |")
     lines += ["", "## First failure kinds (runs)", "",
               "| family | " + " | ".join(FAILURE_KINDS) + " | infeasible steps (runs) |",
               "|---|" + "---|" * (len(FAILURE_KINDS) + 1)]

@@ -51,7 +51,7 @@ def empty_metrics(n_obstacles: int) -> dict[str, Any]:
         "u_abs_max": nan, "w_abs_max": nan, "wheel_speed_max": nan,
         "infeasible_steps": 0, "filter_active_steps": 0, "steps": 0,
         "mean_e1": nan, "lag_time": nan, "lag_per_obstacle": nan,
-        "lag_unforced_per_obstacle": nan,
+        "lag_unforced_per_obstacle": nan, "lag_nominal_per_obstacle": nan,
         "peak_e1": nan, "final_e1": nan,
     }
 
@@ -155,6 +155,7 @@ def run_metrics(result: Any, obstacles: Sequence[ObstacleSpec], *, u_max: float,
         out["lag_time"] = k["lag_time"]
         out["lag_per_obstacle"] = k["lag_time"] / max(len(obstacles), 1)
         out["lag_unforced_per_obstacle"] = k["lag_unforced_time"] / max(len(obstacles), 1)
+        out["lag_nominal_per_obstacle"] = k["lag_nominal_time"] / max(len(obstacles), 1)
     _stop(result, ev, out)
     if ev.items:
         out["failure_time"], _, out["failure_kind"], out["failure_detail"] = min(ev.items)

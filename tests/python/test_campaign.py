@@ -114,12 +114,13 @@ def _cfg(files: list[str], out: Path, **kw: object) -> CampaignConfig:
 def test_shipped_families_load_and_sample_valid_layouts() -> None:
     names = list_families()
     for want in ("static", "moving", "shapes", "starts", "sampling", "sensing", "experiment",
-                 "latency"):
+                 "latency", "mixed"):
         assert want in names
     labels = [f.label for n in names for f in load_families(n)]
     for want in ("shapes/line", "shapes/circle", "shapes/lemniscate", "sampling/20ms",
                  "sensing/noise-10mm", "sensing/delay-30ms", "latency/20ms-delay-30ms",
-                 "latency/moving-delay-30ms"):
+                 "latency/moving-delay-30ms", "mixed/circle-moving-noise-delay",
+                 "mixed/line-moving-10mm"):
         assert want in labels
     for name in names:
         for fam in load_families(name):

@@ -43,6 +43,7 @@ _TWO_PI = 2.0 * math.pi
 #: Shipped family names, in the order the docs and the baseline list them.
 SHIPPED_ORDER: tuple[str, ...] = (
     "static", "moving", "shapes", "starts", "sampling", "sensing", "experiment", "latency",
+    "mixed",
 )
 SCALES: tuple[str, ...] = ("paper", "experiment")
 REFERENCE_TYPES: dict[str, tuple[str, ...]] = {

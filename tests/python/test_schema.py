@@ -157,7 +157,9 @@ def test_enums_and_status_bits_come_from_cpp() -> None:
     assert METHOD_NAMES == ("proposed", "inflexible", "no_filter", "safe")
     assert tuple(st.Method.__members__) == METHOD_NAMES
     bits = st.status.bits
-    assert len(bits) == 11
+    assert tuple(bits) == ("invalid_input", "not_reset", "too_many_obstacles", "e1_floor",
+                           "e2_singular", "bound_violation", "filter_infeasible", "u_saturated",
+                           "w_saturated", "filter_active", "numerical_failure", "escape")
     assert sorted(bits.values()) == [1 << i for i in range(len(bits))]
     for name, value in bits.items():
         assert st.Status[name] == value

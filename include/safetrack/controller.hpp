@@ -577,9 +577,11 @@ class Controller {
     if (u.singular && P.method != Method::safe) st |= status::e2_singular;
     d.u_star = u.u_star;
     if (P.method == Method::safe && dt_hold_ > 0.0 && ang.cos_e2 > 0.0) {
-      // Sampled time (docs/safe_law.md, 3.12): held for dt, the command may not close e1 below
-      // e1_floor within the step, e1 + dt (v_r - u cos e2) >= e1_floor (v_r the reference's
-      // radial speed); the mismatch with A is absorbed like any other (sigma_1). e1_floor =
+      // Sampled time (docs/safe_law.md, 3.12, 3.19): held for dt, the command may close e1 at
+      // most at the rate k (e1 - e1_floor), u cos e2 <= v_r + k (e1 - e1_floor) with
+      // k = min(kCloseRate, 1 / dt) [1/s] (v_r the reference's radial speed [m/s]), so it never
+      // closes e1 below e1_floor within the step and approaches the floor at most exponentially;
+      // the mismatch with A is absorbed like any other (sigma_1). e1_floor =
       // max(e1_n / 2, |v_perp| / (kBearingShare w_max)): closer than that the reference's bearing
       // rate |v_perp| / e1 alone would take more than that share of w_max (3.16).
       double floor = 0.5 * e1_nominal_;
@@ -587,7 +589,8 @@ class Controller {
         const double v_perp = ref.velocity.y() * ang.cos_phi_d - ref.velocity.x() * ang.sin_phi_d;
         floor = std::max(floor, std::abs(v_perp) / (kBearingShare * P.w_max));
       }
-      const double cap = std::max(0.0, (v_r + (te.e1 - floor) / dt_hold_) / ang.cos_e2);
+      const double rate = std::min(kCloseRate, 1.0 / dt_hold_);
+      const double cap = std::max(0.0, (v_r + (te.e1 - floor) * rate) / ang.cos_e2);
       d.u_star = std::min(d.u_star, cap);
     }
     d.u = d.u_star;
@@ -658,6 +661,9 @@ class Controller {
   //! Share of w_max the reference's bearing rate may take where the surge cap lets e1 close
   //! (docs/safe_law.md#design-bearing, 3.16).
   static constexpr double kBearingShare = 0.5;
+  //! The surge cap's closing rate (docs/safe_law.md#design-close-rate, 3.19) [1/s]: the nominal
+  //! command closes e1 at most at kCloseRate (e1 - e1_floor) (1 / dt if that is smaller).
+  static constexpr double kCloseRate = 2.0;
   //! |lifted e2| beyond which the heading error is taken on its other branch (3.11) [rad]: a
   //! quarter turn of hysteresis past pi, so that a heading near the back cannot switch to and fro.
   static constexpr double kRewind = 1.25 * kPi;

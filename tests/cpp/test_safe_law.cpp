@@ -1195,3 +1195,47 @@ TEST_CASE("safe law: the fast return (3.18) never turns a saturated surge into b
     CHECK(jump <= 0.1 * 0.4);
   }
 }
+
+TEST_CASE("safe law: sampled, the nominal command closes e1 at most at 2 (e1 - e1_floor) per second (3.19)") {
+  // A robot 3 m straight behind a line reference, heading along it, no obstacle: the nominal law
+  // catches up. The reference's radial speed is its speed and v_perp = 0, so e1_floor = e1_n / 2,
+  // e1_n = max(rho_1inf / 2, |p_d'| / (standoff_rate_ratio w_max)) = 0.125 m. Held for dt, the
+  // command may close e1 by at most dt kCloseRate (e1 - e1_floor) (first order; the arc of one
+  // hold adds O(dt^2)). The one-step cap of 3.12 alone (rate 1 / dt) lets the robot close at
+  // u_max - 0.5 = 2.5 m/s and fails this check near e1 = 1 m.
+  ControllerParams P = safe_params();
+  P.return_rate = 2.0;  // the shipped preset's fast return: the fastest e1 law of the preset
+  const Line ref{Vec2(0.0, 0.0), Vec2(0.5, 0.0)};
+  const double e1n = std::max(0.5 * P.perf_1.rho_inf, 0.5 / (P.standoff_rate_ratio * P.w_max));
+  const double floor = 0.5 * e1n;
+  for (const double dt : {0.001, 0.01, 0.02}) {
+    CAPTURE(dt);
+    Controller c(P);
+    Pose pose{-3.0, 0.0, 0.0};
+    const std::vector<Obstacle> none;
+    c.reset(0.0, pose, ref.sample(0.0), none);
+    double prev = 3.0, min_e1 = kInf, worst = -kInf;
+    std::size_t binding = 0;
+    const auto steps = static_cast<std::size_t>(std::llround(30.0 / dt));
+    for (std::size_t k = 0; k < steps; ++k) {
+      const double t = static_cast<double>(k) * dt;
+      const Command cmd = c.step(t, pose, ref.sample(t), none, dt);
+      REQUIRE((cmd.status & status::zero_command) == 0);
+      const double e1 = c.diagnostics().err[0].e;
+      min_e1 = std::min(min_e1, e1);
+      if (k > 0) {
+        // the decrease over the last hold against the allowed dt 2 (e1 - floor) of its start
+        const double allowed = dt * 2.0 * (prev - floor);
+        worst = std::max(worst, (prev - e1) - allowed);
+        if (prev - e1 > 0.9 * allowed && prev < 1.5) ++binding;
+      }
+      prev = e1;
+      pose = integrate_exact(pose, cmd.u, cmd.w, dt);
+    }
+    MESSAGE("dt " << dt << ": min e1 " << min_e1 << " m, worst excess " << worst
+                  << " m, steps at the cap below 1.5 m " << binding);
+    CHECK(worst <= 5.0 * dt * dt);
+    CHECK(min_e1 > floor - 1e-9);  // the fast return's target here is e1_n / 2 = e1_floor
+    CHECK(binding > 0);  // the cap is what shaped the approach
+  }
+}

@@ -111,6 +111,27 @@ def test_safe_starts_outside_the_safe_set_stay_out_of_the_disc(label: str, index
     assert not row["limits"]
 
 
+#: Runs of the held-out family `mixed` (seed 7) that stopped at a measured e2 bound before the
+#: closing-rate cap (docs/safe_law.md#design-close-rate, 3.19): after a filter hold the shrinking
+#: e1 band dragged e1 from 0.39 m to 0.06 m in 0.6 s, where phi_d' outran w_max.
+CLOSE_RATE = [("mixed/circle-moving-noise-delay", 11), ("mixed/circle-moving-noise-delay", 142)]
+
+
+@pytest.mark.parametrize("label,index", CLOSE_RATE)
+def test_safe_runs_dragged_onto_the_reference_complete(label: str, index: int) -> None:
+    fam = next(f for f in load_families(label.split("/")[0]) if f.label == label)
+    spec = sample_run(fam, 7, index)
+    assert any(math.hypot(*o.velocity) > 0.0 for o in spec.obstacles)  # moving obstacles
+    assert spec.sensing["position_std"] > 0.0 and spec.sensing["delay_steps"] > 0  # noise, delay
+    row = execute(RunTask(fam, 7, index, "safe"))
+    assert row["completed"], (row["failure_kind"], row["failure_time"], row["failure_detail"])
+    assert not row["funnel_exit"] and not row["funnel_exit_measured"]
+    assert row["e2_margin_measured_min"] > 0.0
+    assert row["clearance_min"] >= -1e-3, row["clearance"]  # true pose
+    assert not row["collision"] and not row["limits"]
+    assert row["infeasible_steps"] == 0
+
+
 #: Campaign runs (seed 7) that parked on a safe circle before the deadlock escape
 #: (docs/safe_law.md#design-escape): final e1 95 m, 14.6 m, 0.2 m after a 51 m episode, 50 m, 49 m.
 PARKED = [("moving", 22), ("moving", 2), ("moving", 1), ("static", 1), ("static", 54)]

@@ -454,3 +454,26 @@ def test_report_sets_the_presets_side_by_side(family_files: list[str], tmp_path:
     starts = {r[1]: r for r in rows if r[0].lstrip("| ").startswith("cistarts")}
     assert starts["safe"][7].startswith("0.0 %")
     assert not starts["robust"][7].startswith("0.0 %")
+
+
+#: Held-out stress families shipped as examples (docs/safe_law.md, section 4; docs/campaigns.md).
+EXAMPLE_FAMILIES = sorted(
+    (Path(__file__).resolve().parents[2] / "examples" / "families").glob("*.toml"))
+
+
+def test_example_families_load_and_their_runs_are_safe() -> None:
+    """examples/families/*.toml load as family files, and the first runs of every variant on
+    seed 5 under the default preset complete, hit nothing, stay out of every safe disc on the
+    true pose and within the limits."""
+    assert {p.stem for p in EXAMPLE_FAMILIES} >= {"stress", "labmix"}
+    for path in EXAMPLE_FAMILIES:
+        families = load_families(str(path))
+        assert len(families) >= 2, path
+        for fam in families:
+            for i in range(3):
+                row = runner_mod.execute(runner_mod.RunTask(fam, 5, i, "safe"))
+                assert row["completed"], (row["id"], row["failure_kind"], row["failure_detail"])
+                assert not row["collision"], row["id"]
+                assert not (row["clearance_min"] < -1e-3), row["id"]
+                assert row["infeasible_steps"] == 0, row["id"]
+                assert not row["limits"], row["id"]

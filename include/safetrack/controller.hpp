@@ -573,7 +573,15 @@ class Controller {
     // The safe law always uses the regularised exact form (c_s = cos_e2_min) and its mismatch is
     // absorbed (sigma_1): e2_singular is not a lost guarantee there and is not reported.
     const SurgeLaw law = P.method == Method::safe ? SurgeLaw::exact : P.surge_law;
-    const SurgeSpeed u = surge_speed(law, d.a_surge, te.e2, ang.cos_e2, P.cos_e2_min, u_prev_);
+    // Safe law, 3.20: the closing rate A [m/s] that the regularised law turns into u* is capped at
+    // +-u_max (no surge closes e1 faster), so that |u*| <= u_max / c_s and |du*/de2| <=
+    // u_max / c_s^2 near e2 = +-pi/2 (with a large A, u* jumped by metres per second between
+    // neighbouring headings there: the heading latch). The absorber keeps the uncapped A in
+    // Delta_1 = A - u cos e2 (d.a_surge), so the identity of 3.1 is unchanged.
+    const double a_cmd = P.method == Method::safe && std::isfinite(P.u_max)
+                             ? std::clamp(d.a_surge, -P.u_max, P.u_max)
+                             : d.a_surge;
+    const SurgeSpeed u = surge_speed(law, a_cmd, te.e2, ang.cos_e2, P.cos_e2_min, u_prev_);
     if (u.singular && P.method != Method::safe) st |= status::e2_singular;
     d.u_star = u.u_star;
     if (P.method == Method::safe && dt_hold_ > 0.0 && ang.cos_e2 > 0.0) {

@@ -1239,3 +1239,43 @@ TEST_CASE("safe law: sampled, the nominal command closes e1 at most at 2 (e1 - e
     CHECK(binding > 0);  // the cap is what shaped the approach
   }
 }
+
+TEST_CASE("safe law: u* takes the closing rate A capped at u_max, bounded and gentle at e2 = +-pi/2 (3.20)") {
+  // A robot 20 m off a line reference: the surge law asks for A >> u_max. For headings e2 over
+  // (-pi, pi], evaluate() alone (no hold interval: the sampled caps of 3.12 / 3.19 are off) must
+  // give u* = clamp(A, +-u_max) cos e2 / max(cos^2 e2, c_s^2): |u*| <= u_max / c_s, and between
+  // headings 0.01 rad apart u* changes by at most u_max / c_s^2 * 0.01. With the uncapped A
+  // (32 m/s here) u* changed by 1.3 m/s per 0.01 rad near +-pi/2 and reached A / c_s.
+  const ControllerParams P = safe_params();
+  const Line ref{Vec2(0.0, 0.0), Vec2(0.5, 0.0)};
+  const std::vector<Obstacle> none;
+  const ReferenceSample r = ref.sample(0.0);
+  const double cs = P.cos_e2_min, step = 0.01;
+  double prev_u = 0.0, prev_e2 = 0.0, a_min = kInf;
+  bool have_prev = false;
+  int large = 0;
+  for (int k = -314; k <= 314; ++k) {
+    const double e2 = step * k;
+    CAPTURE(e2);
+    Pose pose{-20.0, 0.0, 0.0};
+    pose.phi = 0.0 - e2;  // phi_d = 0 (the reference is straight ahead along +x)
+    Controller c(P);
+    c.reset(0.0, pose, r, none);
+    c.evaluate(0.0, pose, r, none);
+    const Diagnostics& d = c.diagnostics();
+    REQUIRE(std::abs(d.err[1].e - e2) < 1e-9);
+    const double A = d.a_surge, ce = std::cos(d.err[1].e);
+    a_min = std::min(a_min, A);
+    if (A > P.u_max) ++large;
+    const double want = std::clamp(A, -P.u_max, P.u_max) * ce / std::max(ce * ce, cs * cs);
+    CHECK(d.u_star == doctest::Approx(want).epsilon(1e-12));
+    CHECK(std::abs(d.u_star) <= P.u_max / cs * (1.0 + 1e-12));
+    if (have_prev && std::abs(e2 - prev_e2 - step) < 1e-12)
+      CHECK(std::abs(d.u_star - prev_u) <= P.u_max / (cs * cs) * step * (1.0 + 1e-9));
+    prev_u = d.u_star;
+    prev_e2 = e2;
+    have_prev = true;
+  }
+  MESSAGE("smallest A " << a_min << " m/s, " << large << " of 629 headings with A > u_max");
+  CHECK(large == 629);  // the case the cap is for: A exceeds u_max at every heading
+}

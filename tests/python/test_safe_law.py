@@ -149,6 +149,25 @@ def test_safe_runs_that_parked_track_again(label: str, index: int) -> None:
     assert row["peak_e1"] < 5.0
 
 
+#: Campaign runs (seed 7) held in the heading latch before the closing rate of the surge law was
+#: capped at u_max (docs/safe_law.md#design-capped-rate, 3.20): e2 side-on in a heading band
+#: wider than 2 pi, final e1 88.5 m, 105.6 m and 60.6 m, 16-31 s of nominal-command lag per
+#: obstacle.
+LATCHED = [("sensing/delay-10ms", 40), ("sampling/20ms", 86), ("latency/moving-delay-30ms", 50)]
+
+
+@pytest.mark.parametrize("label,index", LATCHED)
+def test_safe_runs_held_in_the_heading_latch_track_again(label: str, index: int) -> None:
+    fam = next(f for f in load_families(label.split("/")[0]) if f.label == label)
+    row = execute(RunTask(fam, 7, index, "safe"))
+    assert row["completed"], (row["failure_kind"], row["failure_time"], row["failure_detail"])
+    assert row["clearance_min"] >= -1e-3, row["clearance"]  # true pose
+    assert not row["collision"] and not row["funnel_exit"] and not row["limits"]
+    assert row["infeasible_steps"] == 0
+    assert row["final_e1"] < 1.0
+    assert row["lag_nominal_per_obstacle"] < 3.0
+
+
 def test_safe_preset_on_the_paper_scenario() -> None:
     """The paper's scenario at 10 ms: safe on the true pose, errors inside their funnels, limits
     respected, no lost guarantee."""

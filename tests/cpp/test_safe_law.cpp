@@ -1245,7 +1245,7 @@ TEST_CASE("safe law: u* takes the closing rate A capped at u_max, bounded and ge
   // (-pi, pi], evaluate() alone (no hold interval: the sampled caps of 3.12 / 3.19 are off) must
   // give u* = clamp(A, +-u_max) cos e2 / max(cos^2 e2, c_s^2): |u*| <= u_max / c_s, and between
   // headings 0.01 rad apart u* changes by at most u_max / c_s^2 * 0.01. With the uncapped A
-  // (32 m/s here) u* changed by 1.3 m/s per 0.01 rad near +-pi/2 and reached A / c_s.
+  // (34 m/s here) u* changed by 1.4 m/s per 0.01 rad near +-pi/2 and reached A / c_s.
   const ControllerParams P = safe_params();
   const Line ref{Vec2(0.0, 0.0), Vec2(0.5, 0.0)};
   const std::vector<Obstacle> none;

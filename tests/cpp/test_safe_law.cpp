@@ -1251,7 +1251,7 @@ TEST_CASE("safe law: u* takes the closing rate A capped at u_max, bounded and ge
   const std::vector<Obstacle> none;
   const ReferenceSample r = ref.sample(0.0);
   const double cs = P.cos_e2_min, step = 0.01;
-  double prev_u = 0.0, prev_e2 = 0.0, a_min = kInf;
+  double prev_u = 0.0, a_min = kInf;
   bool have_prev = false;
   int large = 0;
   for (int k = -314; k <= 314; ++k) {
@@ -1270,10 +1270,9 @@ TEST_CASE("safe law: u* takes the closing rate A capped at u_max, bounded and ge
     const double want = std::clamp(A, -P.u_max, P.u_max) * ce / std::max(ce * ce, cs * cs);
     CHECK(d.u_star == doctest::Approx(want).epsilon(1e-12));
     CHECK(std::abs(d.u_star) <= P.u_max / cs * (1.0 + 1e-12));
-    if (have_prev && std::abs(e2 - prev_e2 - step) < 1e-12)
+    if (have_prev)  // the previous heading is e2 - step
       CHECK(std::abs(d.u_star - prev_u) <= P.u_max / (cs * cs) * step * (1.0 + 1e-9));
     prev_u = d.u_star;
-    prev_e2 = e2;
     have_prev = true;
   }
   MESSAGE("smallest A " << a_min << " m/s, " << large << " of 629 headings with A > u_max");

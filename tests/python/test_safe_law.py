@@ -151,7 +151,7 @@ def test_safe_runs_that_parked_track_again(label: str, index: int) -> None:
 
 #: Campaign runs (seed 7) held in the heading latch before the closing rate of the surge law was
 #: capped at u_max (docs/safe_law.md#design-capped-rate, 3.20): e2 side-on in a heading band
-#: wider than 2 pi, final e1 88.5 m, 105.6 m and 60.6 m, 16-31 s of nominal-command lag per
+#: wider than 2 pi, final e1 88.5 m, 105.6 m and 60.6 m, 12-31 s of nominal-command lag per
 #: obstacle.
 LATCHED = [("sensing/delay-10ms", 40), ("sampling/20ms", 86), ("latency/moving-delay-30ms", 50)]
 
